@@ -1,0 +1,1 @@
+//! Causality assignment (SCAP).

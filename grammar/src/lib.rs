@@ -1,0 +1,21 @@
+//! The `.bg` language, from text to causal equations.
+//!
+//! The pipeline, one module a stage, each owning its data types and returning every
+//! diagnostic it found:
+//!
+//! 1. [`parse`]: text -> syntax tree with spans (pest).
+//! 2. [`elaborate`]: syntax trees -> one flat [`elaborate::Graph`] (submodels,
+//!    imports, loops, beams, parameters, groups, tables).
+//! 3. [`causality`]: graph -> causal strokes on every bond (SCAP).
+//! 4. [`equations`]: graph + causality -> [`equations::System`], ordered assignments.
+//! 5. [`interpret`]: evaluates a `System` directly; implements `bgc_runtime::Model`.
+//!
+//! [`diagnostic`] and [`expr`] are shared by all stages.
+
+pub mod causality;
+pub mod diagnostic;
+pub mod elaborate;
+pub mod equations;
+pub mod expr;
+pub mod interpret;
+pub mod parse;

@@ -1,0 +1,1 @@
+//! Parsing: `.bg` text to a syntax tree with spans.

@@ -1,0 +1,28 @@
+//! bgc's runtime: what every generated simulator links against.
+//!
+//! - [`model`]: the [`Model`] trait that generated code, the interpreter and
+//!   hand-written reference models implement, and the metadata that names things.
+//! - [`scalar`]: `f64` and dual numbers, so one equation sequence gives values and
+//!   exact Jacobians.
+//! - [`math`]: the functions the `.bg` language offers (tables, saturation, beam mode
+//!   shapes), generic over [`Scalar`].
+//! - [`beam`]: free-free Euler-Bernoulli beam modes, analytic and finite-element.
+//! - [`solve`]: integration with diffsol, bond activity integrated by the solver.
+//! - [`equilibrium`]: static equilibrium as an initial state.
+//! - [`activity`]: relative activity, conditioning, partitions, groups, power balance.
+//! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
+
+pub mod activity;
+pub mod beam;
+pub mod cli;
+pub mod equilibrium;
+pub mod math;
+pub mod model;
+pub mod scalar;
+pub mod solve;
+
+pub use model::{
+    BondInfo, ElementInfo, ElementKind, GroupInfo, Model, ModelInfo, ParameterInfo,
+    SignalSource, StateInfo, StateKind,
+};
+pub use scalar::{Dual, Scalar};
