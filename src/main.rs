@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "bgc", version, about = "Bond-graph model compiler and activity analyser")]
+#[command(
+    name = "bgc",
+    version,
+    about = "Bond-graph model compiler and activity analyser"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -16,11 +20,29 @@ struct Cli {
 enum Command {
     /// Parse and elaborate a model; report every error and warning.
     Check(cmd::check::Args),
+    /// Print the ordered causal equations of a model.
+    Equations(cmd::equations::Args),
+    /// Write the bond graph with causal strokes as Graphviz DOT.
+    Dot(cmd::dot::Args),
+    /// Generate and compile a simulator crate for a model.
+    Build(cmd::build::Args),
+    /// Simulate a model and write CSV.
+    Simulate(cmd::simulate::Args),
+    /// Simulate a model and report bond activity, conditioning and partitions.
+    Activity(cmd::activity::Args),
+    /// Modes of a free-free beam, analytic and finite-element, side by side.
+    Beam(cmd::beam::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check(args) => cmd::check::run(args),
+        Command::Equations(args) => cmd::equations::run(args),
+        Command::Dot(args) => cmd::dot::run(args),
+        Command::Build(args) => cmd::build::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Activity(args) => cmd::activity::run(args),
+        Command::Beam(args) => cmd::beam::run(args),
     }
 }

@@ -1,0 +1,15 @@
+//! `bgc beam`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The input file.
+    pub file: PathBuf,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    eprintln!("bgc beam: not available yet ({})", args.file.display());
+    ExitCode::from(2)
+}

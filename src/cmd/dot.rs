@@ -1,0 +1,15 @@
+//! `bgc dot`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The input file.
+    pub file: PathBuf,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    eprintln!("bgc dot: not available yet ({})", args.file.display());
+    ExitCode::from(2)
+}
