@@ -1,1 +1,168 @@
-//! (to be written)
+//! Rust code generation from bgc's causal equations, and the build-script API.
+//!
+//! - [`generate`]: the Rust source of one [`System`] (see [`generate`](mod@generate)
+//!   for what the generated code guarantees).
+//! - [`compile_file`]: a `.bg` file to a [`System`] (parse, elaborate, causality,
+//!   equations), every diagnostic rendered as `file:line:column: message`.
+//! - [`compile_models`] and [`include_model!`]: the build-script API, in the spirit of
+//!   prost-build. In `build.rs`:
+//!
+//! ```ignore
+//! fn main() {
+//!     bgc_codegen::compile_models(&["models/msd.bg"]).unwrap();
+//! }
+//! ```
+//!
+//! and in the crate (one module per model: each file defines `MODEL`):
+//!
+//! ```ignore
+//! mod msd {
+//!     bgc_codegen::include_model!("msd");
+//! }
+//! use bgc_runtime::Model;
+//! let k = msd::MODEL.prepare(&[]);
+//! ```
+
+pub mod generate;
+pub mod samples;
+
+pub use generate::{generate, sanitize, struct_name};
+
+use bgc_lang::diagnostic::{Diagnostic, Sources};
+use bgc_lang::equations::System;
+use std::path::{Path, PathBuf};
+
+/// Includes the model that [`compile_models`] wrote to `OUT_DIR/<name>.rs`.
+#[macro_export]
+macro_rules! include_model {
+    ($name:expr) => {
+        include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
+    };
+}
+
+/// One diagnostic as `path:line:column: severity: message`, with its labels and notes.
+pub fn render_diagnostic(sources: &Sources, d: &Diagnostic) -> String {
+    let place = |span: &bgc_lang::diagnostic::Span| {
+        let i = span.file.0 as usize;
+        match sources.files.get(i) {
+            Some(f) => {
+                let (line, col) = sources.line_column(span.file, span.start);
+                format!("{}:{line}:{col}", f.path.display())
+            }
+            None => "<unknown>".to_string(),
+        }
+    };
+    let sev = if d.is_error() { "error" } else { "warning" };
+    let mut s = format!(
+        "{}: {sev}: {} ({})",
+        place(&d.primary.span),
+        d.message,
+        d.primary.message
+    );
+    for l in &d.secondary {
+        s.push_str(&format!("\n  {}: {}", place(&l.span), l.message));
+    }
+    for n in &d.notes {
+        s.push_str(&format!("\n  note: {n}"));
+    }
+    s
+}
+
+/// The causal equations of a `.bg` file, with `consts` overriding its `const`s.
+/// `Err` holds every error (and warning) found, rendered with file, line and column.
+pub fn compile_file(path: &Path, consts: &[(String, f64)]) -> Result<System, String> {
+    let mut sources = Sources::default();
+    let (graph, mut diags) = bgc_lang::elaborate::elaborate_file(&mut sources, path, consts);
+    let system = match graph {
+        Some(g) => {
+            let (system, more) = bgc_lang::equations::derive(&g);
+            diags.extend(more);
+            system
+        }
+        None => None,
+    };
+    let has_errors = bgc_lang::diagnostic::has_errors(&diags);
+    match system {
+        Some(s) if !has_errors => Ok(s),
+        _ => {
+            let mut text: Vec<String> = diags
+                .iter()
+                .map(|d| render_diagnostic(&sources, d))
+                .collect();
+            if text.is_empty() {
+                text.push(format!("{}: no model produced", path.display()));
+            }
+            Err(text.join("\n"))
+        }
+    }
+}
+
+/// The module name a model file compiles to: its file stem, sanitised
+/// (`models/quarter-car.bg` -> `quarter_car`).
+pub fn module_name(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    sanitize(&stem)
+}
+
+/// Compiles `.bg` files into `out_dir/<stem>.rs` (one file each, see [`module_name`]).
+/// Returns the module names in input order. Files whose content is unchanged are not
+/// rewritten, so cargo does not rebuild for nothing.
+pub fn compile_models_to(
+    paths: &[impl AsRef<Path>],
+    out_dir: &Path,
+    consts: &[(String, f64)],
+) -> Result<Vec<String>, String> {
+    let mut names = Vec::new();
+    let mut errors = Vec::new();
+    for p in paths {
+        let p = p.as_ref();
+        let name = module_name(p);
+        if names.contains(&name) {
+            errors.push(format!(
+                "{}: a second model file named `{name}` (module names come from file stems)",
+                p.display()
+            ));
+            continue;
+        }
+        match compile_file(p, consts) {
+            Ok(system) => {
+                let code = generate(&system);
+                let target = out_dir.join(format!("{name}.rs"));
+                if std::fs::read_to_string(&target).ok().as_deref() != Some(code.as_str()) {
+                    if let Err(e) = std::fs::write(&target, code) {
+                        errors.push(format!("cannot write `{}`: {e}", target.display()));
+                    }
+                }
+            }
+            Err(e) => errors.push(e),
+        }
+        names.push(name);
+    }
+    if errors.is_empty() {
+        Ok(names)
+    } else {
+        Err(errors.join("\n"))
+    }
+}
+
+/// For `build.rs`: compiles `.bg` files into `OUT_DIR/<stem>.rs` for
+/// [`include_model!`], and tells cargo to rerun when a model file (or a file in its
+/// directory: imports and tables) changes.
+pub fn compile_models(paths: &[impl AsRef<Path>]) -> Result<(), String> {
+    let out_dir = std::env::var_os("OUT_DIR")
+        .map(PathBuf::from)
+        .ok_or_else(|| "OUT_DIR is not set: call compile_models from a build script".to_string())?;
+    for p in paths {
+        let p = p.as_ref();
+        println!("cargo:rerun-if-changed={}", p.display());
+        if let Some(dir) = p.parent() {
+            if !dir.as_os_str().is_empty() {
+                println!("cargo:rerun-if-changed={}", dir.display());
+            }
+        }
+    }
+    compile_models_to(paths, &out_dir, &[]).map(|_| ())
+}

@@ -142,3 +142,52 @@ fn floor_char_boundary(text: &str, mut i: usize) -> usize {
     }
     i
 }
+
+/// Renders diagnostics as text in the compiler style (file:line:column, a labelled
+/// source excerpt, notes), without colour. Spans are clamped to their file, so a stale
+/// or out-of-range span cannot make rendering fail.
+pub fn render_diagnostics(sources: &Sources, diags: &[Diagnostic]) -> String {
+    use codespan_reporting::diagnostic as cs;
+    use codespan_reporting::files::SimpleFiles;
+    use codespan_reporting::term;
+
+    let mut files = SimpleFiles::new();
+    for f in &sources.files {
+        files.add(f.path.display().to_string(), f.text.as_str());
+    }
+    let clamp = |s: Span| -> Option<(usize, std::ops::Range<usize>)> {
+        let text = &sources.files.get(s.file.0 as usize)?.text;
+        let start = floor_char_boundary(text, (s.start as usize).min(text.len()));
+        let end = floor_char_boundary(text, (s.end as usize).min(text.len())).max(start);
+        Some((s.file.0 as usize, start..end))
+    };
+    let config = term::Config::default();
+    let mut out = String::new();
+    for d in diags {
+        let severity = match d.severity {
+            Severity::Error => cs::Severity::Error,
+            Severity::Warning => cs::Severity::Warning,
+        };
+        let mut labels = Vec::new();
+        if let Some((f, r)) = clamp(d.primary.span) {
+            labels.push(cs::Label::primary(f, r).with_message(&d.primary.message));
+        }
+        for l in &d.secondary {
+            if let Some((f, r)) = clamp(l.span) {
+                labels.push(cs::Label::secondary(f, r).with_message(&l.message));
+            }
+        }
+        let diag = cs::Diagnostic::new(severity)
+            .with_message(&d.message)
+            .with_labels(labels)
+            .with_notes(d.notes.clone());
+        match term::emit_into_string(&config, &files, &diag) {
+            Ok(s) => out.push_str(&s),
+            Err(_) => {
+                // Fall back to one line (only reachable with inconsistent sources).
+                out.push_str(&format!("{:?}: {}\n", d.severity, d.message));
+            }
+        }
+    }
+    out
+}

@@ -19,3 +19,5 @@ pub mod equations;
 pub mod expr;
 pub mod interpret;
 pub mod parse;
+
+pub use diagnostic::render_diagnostics;

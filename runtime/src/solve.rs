@@ -1,1 +1,678 @@
-//! (to be written)
+//! Integration of a [`Model`] with diffsol, with the activity of every bond integrated
+//! by the solver itself.
+//!
+//! [`simulate`] runs one of diffsol's methods ([`Method`]) from `t = 0` to
+//! `SolveOptions::t_end`, records samples ([`Output`]) and measures every bond over the
+//! window `[from, to]`: the activity `A_b = integral |e_b f_b| dt` and the signed work
+//! `W_b = integral e_b f_b dt`.
+//!
+//! Guarantees:
+//! - The stiff methods get the model's exact Jacobian ([`Model::jacobian`]).
+//! - Activity and work are integrated by diffsol's output integration, inside the same
+//!   error control as the state (same `rtol`, `atol`): they are never summed from the
+//!   output samples. The solver is stopped exactly at `from` and `to`, and the window
+//!   values are the differences of the running integrals there, so the integrands stay
+//!   smooth (no switch inside a step). Their absolute error is therefore of the order of
+//!   `rtol` times the integral from 0 to `to`.
+//! - A run that fails (a non-finite state or derivative, step size collapse, too many
+//!   steps, any error inside the solver) is not an `Err`: the [`Simulation`] carries the
+//!   samples computed up to the last good step, then that step's state itself, and a
+//!   [`Failure`] with the time, a message and the offending state by name. Only invalid
+//!   options or a failed equilibrium are an `Err`, before anything is integrated. A panic
+//!   in model code or the solver is caught and reported as a failure.
+
+mod eqn;
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use diffsol::{NalgebraLU, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason};
+use serde::{Deserialize, Serialize};
+
+use crate::activity::BondMeasurement;
+use crate::equilibrium::{equilibrium, EquilibriumError, EquilibriumOptions};
+use crate::model::Model;
+use eqn::{values, Counters, ModelEqn, M};
+
+/// The integration method (command-line names `tsit45`, `bdf`, `esdirk`, `tr-bdf2`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum Method {
+    /// Tsitouras 5(4), explicit, adaptive. For non-stiff models.
+    Tsit45,
+    /// Variable-order BDF (orders 1-5), implicit, with the exact Jacobian.
+    Bdf,
+    /// ESDIRK 3(4), L-stable singly diagonally implicit Runge-Kutta, exact Jacobian.
+    #[value(name = "esdirk", alias = "esdirk34")]
+    Esdirk34,
+    /// TR-BDF2, the L-stable second-order SDIRK, exact Jacobian.
+    #[value(name = "tr-bdf2")]
+    TrBdf2,
+}
+
+impl Method {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Tsit45 => "tsit45",
+            Method::Bdf => "bdf",
+            Method::Esdirk34 => "esdirk",
+            Method::TrBdf2 => "tr-bdf2",
+        }
+    }
+}
+
+/// Which samples a run records.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Output {
+    /// `0, dt, 2 dt, ...` and `t_end` (interpolated by the method, to its order).
+    Grid(f64),
+    /// Every accepted step, and `t = 0`.
+    EveryStep,
+}
+
+/// Where the run starts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Initial {
+    /// [`Model::initial_state`].
+    Default,
+    /// Static equilibrium ([`crate::equilibrium`]) from the default initial state.
+    Equilibrium,
+    /// This state vector.
+    Given(Vec<f64>),
+}
+
+/// Everything a run needs besides the model and its parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolveOptions {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    pub t_end: f64,
+    pub output: Output,
+    /// Accepted steps before the run is stopped as a failure.
+    pub max_steps: usize,
+    /// The activity window `(from, to)`; `None` is the whole run.
+    pub window: Option<(f64, f64)>,
+    pub initial: Initial,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            method: Method::Bdf,
+            rtol: 1e-6,
+            atol: 1e-9,
+            t_end: 1.0,
+            output: Output::Grid(0.01),
+            max_steps: 10_000_000,
+            window: None,
+            initial: Initial::Default,
+        }
+    }
+}
+
+/// Work the solver did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SolveStats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected step attempts (local error too large).
+    pub rejected_steps: usize,
+    /// Evaluations of the right-hand side ([`Model::derivatives`], or
+    /// [`Model::instrumented`] for the explicit method, whose bond power then serves the
+    /// activity integrand at the same point).
+    pub rhs_evals: usize,
+    /// Further evaluations of [`Model::instrumented`] for the activity integrand.
+    pub power_evals: usize,
+    /// Evaluations of [`Model::jacobian`].
+    pub jacobian_evals: usize,
+}
+
+/// Why and where a run stopped early.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Failure {
+    /// Time of the last good state (the end of the samples).
+    pub time: f64,
+    pub message: String,
+    /// The offending state (index into `ModelInfo::states`).
+    pub state: Option<usize>,
+    /// Its name.
+    pub state_name: Option<String>,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "run failed at t = {}: {}", self.time, self.message)?;
+        if let Some(name) = &self.state_name {
+            write!(f, " (state `{name}`)")?;
+        }
+        Ok(())
+    }
+}
+
+/// The result of a run, complete or not.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Simulation {
+    pub times: Vec<f64>,
+    /// One state vector per sample, aligned with `ModelInfo::states`.
+    pub states: Vec<Vec<f64>>,
+    /// One output vector per sample, aligned with `ModelInfo::outputs`.
+    pub outputs: Vec<Vec<f64>>,
+    /// Activity and work over the window; after a failure the window ends at the last
+    /// good state (`t_to` says where).
+    pub measurement: BondMeasurement,
+    pub stats: SolveStats,
+    pub failure: Option<Failure>,
+}
+
+/// Options that make no run, or an equilibrium that does not exist.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolveError {
+    InvalidOptions(String),
+    Equilibrium(EquilibriumError),
+}
+
+impl std::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolveError::InvalidOptions(m) => write!(f, "invalid options: {m}"),
+            SolveError::Equilibrium(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SolveError {}
+
+/// The initial state a run with these options starts from.
+pub fn initial_state(
+    model: &dyn Model,
+    k: &[f64],
+    initial: &Initial,
+) -> Result<Vec<f64>, SolveError> {
+    let n = model.info().states.len();
+    let mut x0 = vec![0.0; n];
+    model.initial_state(k, &mut x0);
+    match initial {
+        Initial::Default => Ok(x0),
+        Initial::Given(x) => {
+            if x.len() != n {
+                return Err(SolveError::InvalidOptions(format!(
+                    "the given initial state has {} entries, the model has {n} states",
+                    x.len()
+                )));
+            }
+            Ok(x.clone())
+        }
+        Initial::Equilibrium => equilibrium(model, k, &x0, &EquilibriumOptions::default())
+            .map(|e| e.x)
+            .map_err(SolveError::Equilibrium),
+    }
+}
+
+fn check_options(o: &SolveOptions) -> Result<(f64, f64), SolveError> {
+    let bad = |m: String| Err(SolveError::InvalidOptions(m));
+    if !(o.t_end.is_finite() && o.t_end > 0.0) {
+        return bad(format!("the end time must be positive, got {}", o.t_end));
+    }
+    if !(o.rtol.is_finite() && o.rtol > 0.0) {
+        return bad(format!("rtol must be positive, got {}", o.rtol));
+    }
+    if !(o.atol.is_finite() && o.atol > 0.0) {
+        return bad(format!("atol must be positive, got {}", o.atol));
+    }
+    if let Output::Grid(dt) = o.output {
+        if !(dt.is_finite() && dt > 0.0) {
+            return bad(format!("the output interval must be positive, got {dt}"));
+        }
+        if o.t_end / dt > 1e8 {
+            return bad(format!(
+                "an output interval of {dt} over {} makes more than 1e8 samples",
+                o.t_end
+            ));
+        }
+    }
+    let (from, to) = o.window.unwrap_or((0.0, o.t_end));
+    if !(from.is_finite() && to.is_finite() && 0.0 <= from && from < to && to <= o.t_end) {
+        return bad(format!(
+            "the activity window [{from}, {to}] must satisfy 0 <= from < to <= t_end = {}",
+            o.t_end
+        ));
+    }
+    Ok((from, to))
+}
+
+/// Runs the model with parameter vector `k` (from [`Model::prepare`]). See the module
+/// documentation for what is guaranteed.
+pub fn simulate(
+    model: &dyn Model,
+    k: &[f64],
+    options: &SolveOptions,
+) -> Result<Simulation, SolveError> {
+    let (from, to) = check_options(options)?;
+    let info = model.info();
+    let n = info.states.len();
+    if n == 0 {
+        return Err(SolveError::InvalidOptions(
+            "the model has no states to integrate".into(),
+        ));
+    }
+    let x0 = initial_state(model, k, &options.initial)?;
+    let mut run = Run::new(model, k, options, from, to, &x0);
+
+    // A model that is not finite at the start cannot be handed to the solver (its
+    // initial step estimate would be meaningless).
+    let mut dx0 = vec![0.0; n];
+    model.derivatives(0.0, &x0, k, &mut dx0);
+    if let Some(bad) = first_nonfinite(&x0, &dx0) {
+        run.fail_at_start(bad);
+        return Ok(run.finish(Counters::default(), None));
+    }
+
+    let eqn = ModelEqn::new(model, k, x0, options.method == Method::Tsit45);
+    let mut counters = Counters::default();
+    let result = catch_unwind(AssertUnwindSafe(|| integrate(&mut run, eqn, &mut counters)));
+    let solver_steps = match result {
+        Ok(steps) => steps,
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".into());
+            run.fail(
+                format!("internal error in the model or the solver: {what}"),
+                None,
+            );
+            None
+        }
+    };
+    Ok(run.finish(counters, solver_steps))
+}
+
+/// Which number went non-finite: `(state, in_state, value)`.
+fn first_nonfinite(x: &[f64], dx: &[f64]) -> Option<(usize, bool, f64)> {
+    x.iter()
+        .position(|v| !v.is_finite())
+        .map(|i| (i, true, x[i]))
+        .or_else(|| {
+            dx.iter()
+                .position(|v| !v.is_finite())
+                .map(|i| (i, false, dx[i]))
+        })
+}
+
+/// The bookkeeping of one run, shared by all methods.
+struct Run<'a> {
+    model: &'a dyn Model,
+    k: &'a [f64],
+    o: &'a SolveOptions,
+    from: f64,
+    to: f64,
+    /// Sample times still to come (grid output).
+    grid: Vec<f64>,
+    next_grid: usize,
+    /// Stops: `from` (if inside the run), `to`, `t_end`.
+    stops: Vec<f64>,
+    times: Vec<f64>,
+    states: Vec<Vec<f64>>,
+    outputs: Vec<Vec<f64>>,
+    /// Running integrals `[A..., W...]` and state at `from`, once reached.
+    g_from: Option<(Vec<f64>, Vec<f64>)>,
+    /// ... and at `to`.
+    g_to: Option<(Vec<f64>, Vec<f64>)>,
+    /// The last accepted step: time, state, running integrals.
+    last: (f64, Vec<f64>, Vec<f64>),
+    failure: Option<Failure>,
+    steps: usize,
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        model: &'a dyn Model,
+        k: &'a [f64],
+        o: &'a SolveOptions,
+        from: f64,
+        to: f64,
+        x0: &[f64],
+    ) -> Self {
+        let nb = model.info().bonds.len();
+        let grid = match o.output {
+            Output::Grid(dt) => {
+                let mut g = Vec::new();
+                let mut i = 1.0;
+                // Multiples of dt, not a running sum: no drift; the last point is t_end
+                // itself, without a near-duplicate just before it.
+                while i * dt < o.t_end * (1.0 - 1e-12) {
+                    g.push(i * dt);
+                    i += 1.0;
+                }
+                g.push(o.t_end);
+                g
+            }
+            Output::EveryStep => Vec::new(),
+        };
+        let mut stops = vec![];
+        if from > 0.0 {
+            stops.push(from);
+        }
+        if to < o.t_end {
+            stops.push(to);
+        }
+        stops.push(o.t_end);
+        let zeros = vec![0.0; 2 * nb];
+        let mut run = Run {
+            model,
+            k,
+            o,
+            from,
+            to,
+            grid,
+            next_grid: 0,
+            stops,
+            times: vec![],
+            states: vec![],
+            outputs: vec![],
+            g_from: (from == 0.0).then(|| (zeros.clone(), x0.to_vec())),
+            g_to: None,
+            last: (0.0, x0.to_vec(), zeros),
+            failure: None,
+            steps: 0,
+        };
+        run.push(0.0, x0.to_vec());
+        run
+    }
+
+    fn push(&mut self, t: f64, x: Vec<f64>) {
+        let mut y = vec![0.0; self.model.info().outputs.len()];
+        self.model.outputs(t, &x, self.k, &mut y);
+        self.times.push(t);
+        self.states.push(x);
+        self.outputs.push(y);
+    }
+
+    fn state_name(&self, i: usize) -> String {
+        self.model.info().states[i].name.clone()
+    }
+
+    fn fail(&mut self, message: String, state: Option<usize>) {
+        self.failure = Some(Failure {
+            time: self.last.0,
+            message,
+            state,
+            state_name: state.map(|i| self.state_name(i)),
+        });
+    }
+
+    fn fail_at_start(&mut self, (i, in_state, value): (usize, bool, f64)) {
+        let what = if in_state {
+            format!("the initial value of `{}` is {value}", self.state_name(i))
+        } else {
+            format!(
+                "the derivative of `{}` is {value} at the initial state",
+                self.state_name(i)
+            )
+        };
+        self.fail(what, Some(i));
+    }
+
+    /// The state changing fastest against its tolerance: the likeliest culprit when the
+    /// step size collapses or the step budget runs out.
+    fn fastest_state(&self) -> Option<usize> {
+        let (t, x, _) = &self.last;
+        let mut dx = vec![0.0; x.len()];
+        self.model.derivatives(*t, x, self.k, &mut dx);
+        let mut best: Option<(usize, f64)> = None;
+        for (i, (xi, di)) in x.iter().zip(&dx).enumerate() {
+            let r = if di.is_finite() {
+                di.abs() / (self.o.atol + self.o.rtol * xi.abs())
+            } else {
+                f64::INFINITY
+            };
+            if best.is_none_or(|(_, b)| r > b) {
+                best = Some((i, r));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    /// The samples of the step that ended at `t`.
+    fn emit<'s, E, S>(&mut self, solver: &S, t: f64, x: &[f64]) -> Result<(), String>
+    where
+        E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
+        S: OdeSolverMethod<'s, E>,
+    {
+        match self.o.output {
+            Output::EveryStep => self.push(t, x.to_vec()),
+            Output::Grid(_) => {
+                while self.next_grid < self.grid.len() && self.grid[self.next_grid] <= t {
+                    let tg = self.grid[self.next_grid];
+                    let xg = if tg == t {
+                        x.to_vec()
+                    } else {
+                        let v = solver
+                            .interpolate(tg)
+                            .map_err(|e| format!("interpolation at t = {tg} failed: {e}"))?;
+                        values(&v).to_vec()
+                    };
+                    self.push(tg, xg);
+                    self.next_grid += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(self, c: Counters, solver_stats: Option<(usize, usize)>) -> Simulation {
+        let info = self.model.info();
+        let nb = info.bonds.len();
+        let n = info.states.len();
+        // The window's end: `to`, or the last good state when the run stopped early.
+        let (t_to, g_to, x_to) = match &self.g_to {
+            Some((g, x)) => (self.to, g.clone(), x.clone()),
+            None => (
+                self.last.0.max(self.from),
+                self.last.2.clone(),
+                self.last.1.clone(),
+            ),
+        };
+        let (g_from, x_from) = match &self.g_from {
+            Some((g, x)) => (g.clone(), x.clone()),
+            None => (g_to.clone(), x_to.clone()),
+        };
+        let diff = |lo: usize| -> Vec<f64> { (lo..lo + nb).map(|b| g_to[b] - g_from[b]).collect() };
+        let mut e_from = vec![0.0; n];
+        let mut e_to = vec![0.0; n];
+        self.model.stored_energy(&x_from, self.k, &mut e_from);
+        self.model.stored_energy(&x_to, self.k, &mut e_to);
+        let measurement = BondMeasurement {
+            t_from: self.from,
+            t_to,
+            activity: diff(0),
+            work: diff(nb),
+            stored_energy_change: e_to.iter().zip(&e_from).map(|(a, b)| a - b).collect(),
+        };
+        let (steps, rejected) = solver_stats.unwrap_or((self.steps, 0));
+        Simulation {
+            times: self.times,
+            states: self.states,
+            outputs: self.outputs,
+            measurement,
+            stats: SolveStats {
+                steps,
+                rejected_steps: rejected,
+                rhs_evals: c.rhs,
+                power_evals: c.instrumented,
+                jacobian_evals: c.jacobian,
+            },
+            failure: self.failure,
+        }
+    }
+}
+
+/// Builds the problem and runs the chosen method. Returns the solver's step counts
+/// (accepted, rejected) when a solver was made.
+fn integrate(run: &mut Run, eqn: ModelEqn, counters: &mut Counters) -> Option<(usize, usize)> {
+    let o = run.o;
+    let nb = run.model.info().bonds.len();
+    let n = run.model.info().states.len();
+    let mut builder = OdeBuilder::<M>::new()
+        .t0(0.0)
+        .rtol(o.rtol)
+        .atol(vec![o.atol; n]);
+    if nb > 0 {
+        builder = builder
+            .integrate_out(true)
+            .out_rtol(o.rtol)
+            .out_atol(vec![o.atol; 2 * nb]);
+    }
+    let mut problem = match builder.build_from_eqn(eqn) {
+        Ok(p) => p,
+        Err(e) => {
+            run.fail(format!("the solver could not be set up: {e}"), None);
+            return None;
+        }
+    };
+    // Our own step budget is checked first, with a clearer message; diffsol's must not
+    // end the run before it.
+    problem.ode_options.max_number_timesteps = o.max_steps.saturating_add(16);
+    // A step that no longer moves t by more than rounding is a collapse, not progress.
+    problem.ode_options.min_timestep = 1e-14 * o.t_end.max(1.0);
+    let problem = &problem;
+    let eqn = &problem.eqn;
+    macro_rules! go {
+        ($make:expr) => {
+            match $make {
+                Ok(solver) => Some(drive(run, eqn, solver)),
+                Err(e) => {
+                    run.fail(
+                        format!("the solver could not start: {e}"),
+                        run.fastest_state(),
+                    );
+                    None
+                }
+            }
+        };
+    }
+    let steps = match o.method {
+        Method::Tsit45 => go!(problem.tsit45()),
+        Method::Bdf => go!(problem.bdf::<NalgebraLU<f64>>()),
+        Method::Esdirk34 => go!(problem.esdirk34::<NalgebraLU<f64>>()),
+        Method::TrBdf2 => go!(problem.tr_bdf2::<NalgebraLU<f64>>()),
+    };
+    *counters = eqn.counters.get();
+    steps
+}
+
+fn drive<'s, E, S>(run: &mut Run, eqn: &ModelEqn, mut solver: S) -> (usize, usize)
+where
+    E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
+    S: OdeSolverMethod<'s, E>,
+{
+    let stats = |s: &S| {
+        let st = s.get_statistics();
+        (st.number_of_steps, st.number_of_error_test_failures)
+    };
+    let mut stop = 0;
+    if let Err(e) = solver.set_stop_time(run.stops[stop]) {
+        run.fail(format!("the solver rejected the end time: {e}"), None);
+        return stats(&solver);
+    }
+    loop {
+        if run.steps >= run.o.max_steps {
+            let culprit = run.fastest_state();
+            run.fail(
+                format!(
+                    "gave up after {} steps (the step limit; raise it with --max-steps)",
+                    run.steps
+                ),
+                culprit,
+            );
+            break;
+        }
+        let reason = match solver.step() {
+            Ok(r) => r,
+            Err(e) => {
+                let (message, state) = match eqn.nonfinite.get() {
+                    Some(nf) => (
+                        format!(
+                            "{e}; {} of `{}` became {} at t = {} during a step",
+                            if nf.in_state {
+                                "the value"
+                            } else {
+                                "the derivative"
+                            },
+                            run.state_name(nf.state),
+                            nf.value,
+                            nf.t
+                        ),
+                        Some(nf.state),
+                    ),
+                    None => (format!("{e}"), run.fastest_state()),
+                };
+                run.fail(message, state);
+                break;
+            }
+        };
+        run.steps += 1;
+        let state = solver.state();
+        let t = state.t;
+        let x = values(state.y).to_vec();
+        let g = if !run.model.info().bonds.is_empty() {
+            values(state.g).to_vec()
+        } else {
+            vec![]
+        };
+        // The solver's own derivative at the new point: no extra model evaluation.
+        if let Some((i, in_state, value)) = first_nonfinite(&x, values(state.dy)) {
+            let what = if in_state {
+                "the value"
+            } else {
+                "the derivative"
+            };
+            let message = format!(
+                "{what} of `{}` became {value} in the step to t = {t}",
+                run.state_name(i)
+            );
+            run.fail(message, Some(i));
+            break;
+        }
+        if let Some(b) = g.iter().position(|v| !v.is_finite()) {
+            let nb = g.len() / 2;
+            let bond = &run.model.info().bonds[b % nb].name;
+            let message = format!("the power on bond `{bond}` became non-finite by t = {t}");
+            let culprit = run.fastest_state();
+            run.fail(message, culprit);
+            break;
+        }
+        if let Err(message) = run.emit(&solver, t, &x) {
+            run.fail(message, None);
+            break;
+        }
+        run.last = (t, x, g);
+        if matches!(reason, OdeSolverStopReason::TstopReached) {
+            let tstop = run.stops[stop];
+            let (_, x, g) = &run.last;
+            if tstop == run.from {
+                run.g_from = Some((g.clone(), x.clone()));
+            }
+            if tstop == run.to {
+                run.g_to = Some((g.clone(), x.clone()));
+            }
+            stop += 1;
+            if stop == run.stops.len() {
+                break;
+            }
+            if let Err(e) = solver.set_stop_time(run.stops[stop]) {
+                run.fail(format!("the solver rejected a stop time: {e}"), None);
+                break;
+            }
+        }
+    }
+    // After a failure, the last good state ends the samples.
+    if run.failure.is_some() {
+        let (t, x, _) = run.last.clone();
+        if run.times.last().is_none_or(|&tl| tl < t) {
+            run.push(t, x);
+        }
+    }
+    stats(&solver)
+}

@@ -1,5 +1,10 @@
-//! `bgc check FILE`.
+//! `bgc check FILE [--const NAME=VALUE]...`: parse and elaborate a model, print every
+//! error and warning to stderr and, when the model is valid, a one-line summary to
+//! stdout. Exit 0 valid (warnings allowed), 1 errors (including an unreadable file),
+//! 2 usage errors (clap).
 
+use bgc_lang::diagnostic::{has_errors, Sources};
+use bgc_lang::elaborate::{elaborate_file, ElementKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -7,9 +12,68 @@ use std::process::ExitCode;
 pub struct Args {
     /// The `.bg` model file.
     pub file: PathBuf,
+    /// Override a `const` of the model (compile-time number), e.g. `--const n_flex=0`.
+    #[arg(long = "const", value_name = "NAME=VALUE", value_parser = parse_const)]
+    pub consts: Vec<(String, f64)>,
+}
+
+/// `NAME=VALUE` with a numeric value.
+pub fn parse_const(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, found `{s}`"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("expected NAME=VALUE, found `{s}`"));
+    }
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{}` is not a number", value.trim()))?;
+    Ok((name.to_string(), v))
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let _ = args.file;
-    ExitCode::from(2)
+    let mut sources = Sources::default();
+    let (graph, diags) = elaborate_file(&mut sources, &args.file, &args.consts);
+    if !diags.is_empty() {
+        eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
+    }
+    match graph {
+        Some(g) if !has_errors(&diags) => {
+            let states = g.elements.iter().filter(|e| e.kind.is_storage()).count() + g.integrators.len();
+            let junctions = g
+                .elements
+                .iter()
+                .filter(|e| matches!(e.kind, ElementKind::Zero | ElementKind::One))
+                .count();
+            let warnings = diags.len();
+            println!(
+                "{}: model `{}` is valid: {} elements ({} junctions), {} bonds, {} states, {} parameters{}",
+                args.file.display(),
+                g.name,
+                g.elements.len(),
+                junctions,
+                g.bonds.len(),
+                states,
+                g.params.len(),
+                if warnings > 0 {
+                    format!(", {warnings} warning{}", if warnings == 1 { "" } else { "s" })
+                } else {
+                    String::new()
+                }
+            );
+            ExitCode::SUCCESS
+        }
+        _ => {
+            let errors = diags.iter().filter(|d| d.is_error()).count();
+            eprintln!(
+                "{}: {} error{}",
+                args.file.display(),
+                errors,
+                if errors == 1 { "" } else { "s" }
+            );
+            ExitCode::from(1)
+        }
+    }
 }

@@ -1,15 +1,135 @@
-//! `bgc dot`.
+//! `bgc dot FILE [--const NAME=VALUE]...`: writes the bond graph as Graphviz DOT, with
+//! half arrows (power direction) and causal strokes, so that `bgc dot m.bg | dot -Tsvg
+//! > m.svg` draws the model.
+//!
+//! Drawing: one node per element (`I:mass`, junctions `0`/`1` with their name below),
+//! elements of a submodel instance or beam in a cluster named after it. A bond is an
+//! edge from its `from` to its `to` element: a half arrow (`lvee`) at `to`, and a
+//! perpendicular causal stroke (`tee`) at the end whose element receives the effort.
+//! When causality has conflicts the graph is still written (with the strokes SCAP
+//! gave, and the bonds at the offending elements in red) and the exit code is 1.
 
+use super::check::parse_const;
+use bgc_lang::causality::{assign, Causality, End};
+use bgc_lang::diagnostic::{has_errors, Sources};
+use bgc_lang::elaborate::{elaborate_file, ElementKind, Graph};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The input file.
+    /// The `.bg` model file.
     pub file: PathBuf,
+    /// Override a `const` of the model (compile-time number), e.g. `--const n_flex=0`.
+    #[arg(long = "const", value_name = "NAME=VALUE", value_parser = parse_const)]
+    pub consts: Vec<(String, f64)>,
 }
 
 pub fn run(args: Args) -> ExitCode {
-    eprintln!("bgc dot: not available yet ({})", args.file.display());
-    ExitCode::from(2)
+    let mut sources = Sources::default();
+    let (graph, mut diags) = elaborate_file(&mut sources, &args.file, &args.consts);
+    let Some(graph) = graph.filter(|_| !has_errors(&diags)) else {
+        eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
+        eprintln!("{}: the model has errors", args.file.display());
+        return ExitCode::from(1);
+    };
+    let (causality, more) = assign(&graph);
+    diags.extend(more);
+    // Bonds of the elements that diagnostics point at are drawn red.
+    let flagged: Vec<usize> = graph
+        .elements
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| {
+            diags
+                .iter()
+                .any(|d| d.is_error() && d.primary.span == e.span)
+        })
+        .flat_map(|(_, e)| e.bonds.clone())
+        .collect();
+    print!("{}", to_dot(&graph, &causality, &flagged));
+    if !diags.is_empty() {
+        eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
+    }
+    if has_errors(&diags) {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn quote(s: &str) -> String {
+    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
+}
+
+fn html(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// The DOT text of a graph with its causal strokes; `flagged` bonds are drawn red.
+pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
+    let mut out = String::new();
+    out.push_str(&format!("digraph {} {{\n", quote(&g.name)));
+    out.push_str("  rankdir=LR;\n  node [shape=plaintext, fontname=\"Helvetica\"];\n");
+    out.push_str("  edge [dir=both, arrowsize=0.9];\n");
+    // Clusters by instance prefix (`front.spring` in `front`).
+    let mut clusters: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (i, e) in g.elements.iter().enumerate() {
+        let prefix = e
+            .name
+            .rsplit_once('.')
+            .map_or(String::new(), |(p, _)| p.to_string());
+        clusters.entry(prefix).or_default().push(i);
+    }
+    for (k, (prefix, members)) in clusters.iter().enumerate() {
+        let indent = if prefix.is_empty() { "  " } else { "    " };
+        if !prefix.is_empty() {
+            out.push_str(&format!(
+                "  subgraph cluster_{k} {{\n    label={};\n    style=rounded;\n    color=gray;\n",
+                quote(prefix)
+            ));
+        }
+        for &i in members {
+            let e = &g.elements[i];
+            let short = e.name.rsplit_once('.').map_or(e.name.as_str(), |(_, s)| s);
+            let label = match e.kind {
+                ElementKind::Zero | ElementKind::One => format!(
+                    "<{}<BR/><FONT POINT-SIZE=\"9\">{}</FONT>>",
+                    e.kind.keyword(),
+                    html(short)
+                ),
+                k => format!("<{}:{}>", k.keyword(), html(short)),
+            };
+            out.push_str(&format!(
+                "{indent}n{i} [label={label}, tooltip={}];\n",
+                quote(&format!("{} {}", e.kind.keyword(), e.name))
+            ));
+        }
+        if !prefix.is_empty() {
+            out.push_str("  }\n");
+        }
+    }
+    for (b, bond) in g.bonds.iter().enumerate() {
+        // The stroke is at the end that receives the effort.
+        let (head, tail) = match c.stroke_end(b) {
+            End::To => ("teelvee", "none"),
+            End::From => ("lvee", "tee"),
+        };
+        let color = if flagged.contains(&b) {
+            ", color=red"
+        } else {
+            ""
+        };
+        out.push_str(&format!(
+            "  n{} -> n{} [arrowhead={head}, arrowtail={tail}, tooltip={}{color}];\n",
+            bond.from,
+            bond.to,
+            quote(&bond.name)
+        ));
+    }
+    out.push_str("}\n");
+    out
 }

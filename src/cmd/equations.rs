@@ -1,15 +1,65 @@
-//! `bgc equations`.
+//! `bgc equations FILE [--json] [--const NAME=VALUE]...`: elaborates a model, assigns
+//! causality and prints the ordered causal equations, one assignment a line in the
+//! modeller's names (or the whole equation IR as JSON with `--json`). Diagnostics go to
+//! stderr. Exit 0 success (warnings allowed), 1 errors in the model, 2 usage errors.
 
+use super::check::parse_const;
+use bgc_lang::diagnostic::{has_errors, Sources};
+use bgc_lang::elaborate::elaborate_file;
+use bgc_lang::equations::derive;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The input file.
+    /// The `.bg` model file.
     pub file: PathBuf,
+    /// Print the equation IR as JSON instead of the readable listing.
+    #[arg(long)]
+    pub json: bool,
+    /// Override a `const` of the model (compile-time number), e.g. `--const n_flex=0`.
+    #[arg(long = "const", value_name = "NAME=VALUE", value_parser = parse_const)]
+    pub consts: Vec<(String, f64)>,
 }
 
 pub fn run(args: Args) -> ExitCode {
-    eprintln!("bgc equations: not available yet ({})", args.file.display());
-    ExitCode::from(2)
+    let mut sources = Sources::default();
+    let (graph, mut diags) = elaborate_file(&mut sources, &args.file, &args.consts);
+    let system = match graph {
+        Some(g) if !has_errors(&diags) => {
+            let (system, more) = derive(&g);
+            diags.extend(more);
+            system
+        }
+        _ => None,
+    };
+    if !diags.is_empty() {
+        eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
+    }
+    match system {
+        Some(s) if !has_errors(&diags) => {
+            if args.json {
+                match serde_json::to_string_pretty(&s) {
+                    Ok(text) => println!("{text}"),
+                    Err(e) => {
+                        eprintln!("bgc equations: cannot write JSON: {e}");
+                        return ExitCode::from(1);
+                    }
+                }
+            } else {
+                print!("{}", s.display());
+            }
+            ExitCode::SUCCESS
+        }
+        _ => {
+            let errors = diags.iter().filter(|d| d.is_error()).count();
+            eprintln!(
+                "{}: {} error{}",
+                args.file.display(),
+                errors,
+                if errors == 1 { "" } else { "s" }
+            );
+            ExitCode::from(1)
+        }
+    }
 }

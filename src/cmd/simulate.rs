@@ -1,15 +1,46 @@
-//! `bgc simulate`.
+//! `bgc simulate FILE [--interpret] [--const N=V] [simulate options]`: runs a model and
+//! writes CSV.
+//!
+//! By default the model's compiled simulator runs (built on first use and cached by a
+//! hash of its generated code, see [`super::build`]) with the options forwarded
+//! unchanged; `--interpret` evaluates the equations in-process with the interpreter.
+//! Both take the runtime's [`bgc_runtime::cli::SimulateArgs`], so they accept the same
+//! options and write the same CSV.
 
+use bgc_lang::interpret::Interpreter;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The input file.
+    /// The `.bg` model file.
     pub file: PathBuf,
+    /// Evaluate the equations with the interpreter instead of compiling a simulator.
+    #[arg(long)]
+    pub interpret: bool,
+    /// Override a compile-time `const`, e.g. `--const n_flex=0` (repeatable).
+    #[arg(long = "const", value_name = "NAME=VALUE")]
+    pub consts: Vec<String>,
+    #[command(flatten)]
+    pub sim: bgc_runtime::cli::SimulateArgs,
 }
 
 pub fn run(args: Args) -> ExitCode {
-    eprintln!("bgc simulate: not available yet ({})", args.file.display());
-    ExitCode::from(2)
+    let consts = match super::build::parse_consts(&args.consts) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !args.interpret {
+        return super::build::run_compiled(&args.file, &consts, "simulate");
+    }
+    match bgc_codegen::compile_file(&args.file, &consts) {
+        Ok(system) => bgc_runtime::cli::run_simulate(&Interpreter::new(system), &args.sim),
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::from(1)
+        }
+    }
 }

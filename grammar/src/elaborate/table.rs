@@ -1,0 +1,98 @@
+//! Lookup tables from two-column CSV text: an optional header line, then `x,y` rows
+//! with strictly increasing `x`. Errors point at the CSV line.
+
+use crate::diagnostic::{Diagnostic, FileId, Span};
+
+/// Parses CSV text of file `file`. `decl` is the table declaration (for "no rows").
+pub fn parse_csv(file: FileId, text: &str, decl: Span, name: &str) -> Result<(Vec<f64>, Vec<f64>), Vec<Diagnostic>> {
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    let mut diags = Vec::new();
+    let mut prev_line: Option<Span> = None;
+    let mut offset = 0usize;
+    let mut first = true;
+    for raw in text.split_inclusive('\n') {
+        let start = offset;
+        offset += raw.len();
+        let line = raw.trim_end_matches(['\n', '\r']);
+        let trimmed = line.trim();
+        let span = Span::new(file, start, start + line.len());
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = trimmed.split(',').map(str::trim).collect();
+        let parsed: Option<(f64, f64)> = match fields.as_slice() {
+            [x, y] => x.parse::<f64>().ok().zip(y.parse::<f64>().ok()),
+            _ => None,
+        };
+        let was_first = first;
+        first = false;
+        match parsed {
+            Some((x, y)) if x.is_finite() && y.is_finite() => {
+                if let (Some(&px), Some(p)) = (xs.last(), prev_line) {
+                    if x <= px {
+                        diags.push(
+                            Diagnostic::error(
+                                format!("table `{name}`: the first column must increase, but {x} follows {px}"),
+                                span,
+                                "not greater than the row before",
+                            )
+                            .with_label(p, "previous row"),
+                        );
+                        continue;
+                    }
+                }
+                xs.push(x);
+                ys.push(y);
+                prev_line = Some(span);
+            }
+            Some(_) => diags.push(Diagnostic::error(
+                format!("table `{name}`: values must be finite numbers"),
+                span,
+                "not finite",
+            )),
+            // A first line that is not two numbers is the header.
+            None if was_first => {}
+            None => diags.push(
+                Diagnostic::error(
+                    format!("table `{name}`: malformed row"),
+                    span,
+                    "expected two numbers `x,y`",
+                )
+                .with_note(format!("found {} field(s)", fields.len())),
+            ),
+        }
+    }
+    if xs.is_empty() && diags.is_empty() {
+        diags.push(Diagnostic::error(
+            format!("table `{name}` has no rows"),
+            decl,
+            "empty table",
+        ));
+    }
+    if diags.is_empty() {
+        Ok((xs, ys))
+    } else {
+        Err(diags)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_rows_and_errors() {
+        let f = FileId(0);
+        let d = Span::new(f, 0, 0);
+        let (xs, ys) = parse_csv(f, "t_s,torque_Nm\n0,0\n0.3,11000\r\n\n3,5\n", d, "t").unwrap();
+        assert_eq!(xs, vec![0.0, 0.3, 3.0]);
+        assert_eq!(ys, vec![0.0, 11000.0, 5.0]);
+        let e = parse_csv(f, "x,y\n0,0\n1,2,3\n", d, "t").unwrap_err();
+        assert_eq!(e.len(), 1);
+        assert_eq!((e[0].primary.span.start, e[0].primary.span.end), (8, 13));
+        let e = parse_csv(f, "0,0\n1,1\n1,2\n", d, "t").unwrap_err();
+        assert!(e[0].message.contains("must increase"));
+        assert!(parse_csv(f, "x,y\n", d, "t").is_err());
+    }
+}

@@ -1,0 +1,80 @@
+//! The test corpora: every `tests/valid/*.bg` elaborates without errors (snapshot of
+//! the graph dump and any warnings); every `tests/invalid/*.bg` has errors (snapshot
+//! of the rendered diagnostics).
+
+use bgc_lang::diagnostic::{has_errors, Sources};
+use bgc_lang::elaborate::{dump, elaborate_file};
+use bgc_lang::render_diagnostics;
+use std::path::{Path, PathBuf};
+
+fn bg_files(dir: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{dir}: {e}"))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "bg"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Consts given on the command line, from a `// consts: a=1 b=2` first line.
+fn consts_of(path: &Path) -> Vec<(String, f64)> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let Some(rest) = text.lines().next().and_then(|l| l.strip_prefix("// consts:")) else {
+        return Vec::new();
+    };
+    rest.split_whitespace()
+        .filter_map(|kv| {
+            let (k, v) = kv.split_once('=')?;
+            Some((k.to_string(), v.parse().ok()?))
+        })
+        .collect()
+}
+
+#[test]
+fn valid_models_elaborate() {
+    let files = bg_files("tests/valid");
+    assert!(files.len() >= 5, "valid corpus missing");
+    for path in files {
+        let mut sources = Sources::default();
+        let (graph, diags) = elaborate_file(&mut sources, &path, &consts_of(&path));
+        let rendered = render_diagnostics(&sources, &diags);
+        assert!(!has_errors(&diags), "{}:\n{rendered}", path.display());
+        let graph = graph.expect("no errors, so a graph");
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        let mut text = dump(&graph);
+        if !diags.is_empty() {
+            text.push_str("\nwarnings:\n");
+            text.push_str(&rendered);
+        }
+        insta::assert_snapshot!(format!("valid_{name}"), text);
+    }
+}
+
+#[test]
+fn invalid_models_report_errors() {
+    let files = bg_files("tests/invalid");
+    assert!(files.len() >= 15, "invalid corpus missing");
+    for path in files {
+        let mut sources = Sources::default();
+        let (graph, diags) = elaborate_file(&mut sources, &path, &consts_of(&path));
+        let rendered = render_diagnostics(&sources, &diags);
+        assert!(has_errors(&diags), "{} has no errors", path.display());
+        assert!(graph.is_none(), "{}: a graph despite errors", path.display());
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        insta::assert_snapshot!(format!("invalid_{name}"), rendered);
+    }
+}
+
+#[test]
+fn the_three_models_elaborate() {
+    for m in ["msd", "rlc", "quarter_car"] {
+        let path = PathBuf::from(format!("../models/{m}.bg"));
+        let mut sources = Sources::default();
+        let (graph, diags) = elaborate_file(&mut sources, &path, &[]);
+        let rendered = render_diagnostics(&sources, &diags);
+        assert!(diags.is_empty(), "{m}: {rendered}");
+        let graph = graph.expect("valid");
+        insta::assert_snapshot!(format!("model_{m}"), dump(&graph));
+    }
+}
