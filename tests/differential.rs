@@ -381,3 +381,127 @@ proptest! {
         check_finite_differences(&format!("seed {seed}"), &interp, 0.7, &x, &k, &jac, &f);
     }
 }
+
+/// The generated model of `models/msd.bg` against the hand-written one
+/// (`bgc_reference_models::msd`), written from the textbook equations: same names,
+/// same derivatives, bond values, outputs, Jacobian and energies.
+#[test]
+fn generated_msd_agrees_with_the_hand_written_one() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/models/msd.bg");
+    let path = std::path::Path::new(path).canonicalize().unwrap();
+    let path = path.display().to_string();
+    let gen = ENTRIES
+        .iter()
+        .find_map(|e| match (e.source, e.model) {
+            (Source::File(p), Ok(m)) if p == path => Some(m),
+            _ => None,
+        })
+        .expect("models/msd.bg is compiled");
+    let hand = &bgc_reference_models::msd::MODEL;
+    let (gi, hi) = (gen.info(), hand.info());
+    let names = |v: Vec<&str>| v.join(",");
+    assert_eq!(
+        names(gi.states.iter().map(|s| s.name.as_str()).collect()),
+        names(hi.states.iter().map(|s| s.name.as_str()).collect())
+    );
+    assert_eq!(gi.parameters, hi.parameters);
+    assert_eq!(gi.outputs, hi.outputs);
+    assert_eq!(gi.bonds, hi.bonds);
+    let mut rng = Rng(7);
+    for _ in 0..20 {
+        let overrides = random_overrides(&mut rng, hand);
+        let (kg, kh) = (gen.prepare(&overrides), hand.prepare(&overrides));
+        assert_eq!(kg[..4], kh[..4]);
+        let x = [rng.range(-2.0, 2.0), rng.range(-0.1, 0.1)];
+        let t = rng.range(0.0, 5.0);
+        let (m, ks, c, f) = (kh[0], kh[1], kh[2], kh[3]);
+        // What rounding may differ by: the size of the terms that are summed.
+        let scale = f.abs() + (ks * x[1]).abs() + (c * x[0] / m).abs();
+        let (mut dg, mut dh) = ([0.0; 2], [0.0; 2]);
+        let (mut eg, mut fg, mut eh, mut fh) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
+        gen.instrumented(t, &x, &kg, &mut dg, &mut eg, &mut fg);
+        hand.instrumented(t, &x, &kh, &mut dh, &mut eh, &mut fh);
+        for i in 0..2 {
+            assert!(
+                (dg[i] - dh[i]).abs() <= 1e-13 * scale,
+                "dx[{i}]: {dg:?} vs {dh:?}"
+            );
+        }
+        for b in 0..4 {
+            assert!(
+                (eg[b] - eh[b]).abs() <= 1e-13 * scale,
+                "effort {b}: {eg:?} vs {eh:?}"
+            );
+            assert!((fg[b] - fh[b]).abs() <= 1e-13 * fh[b].abs(), "flow {b}");
+        }
+        let (mut yg, mut yh) = ([0.0; 3], [0.0; 3]);
+        gen.outputs(t, &x, &kg, &mut yg);
+        hand.outputs(t, &x, &kh, &mut yh);
+        assert_all_close("outputs", "msd", &yg, &yh, 1e-13);
+        let (mut jg, mut jh) = ([0.0; 4], [0.0; 4]);
+        gen.jacobian(t, &x, &kg, &mut jg);
+        hand.jacobian(t, &x, &kh, &mut jh);
+        assert_all_close("jacobian", "msd", &jg, &jh, 1e-13);
+        let (mut sg, mut sh) = ([0.0; 2], [0.0; 2]);
+        gen.stored_energy(&x, &kg, &mut sg);
+        hand.stored_energy(&x, &kh, &mut sh);
+        assert_all_close("stored energy", "msd", &sg, &sh, 1e-13);
+    }
+}
+
+/// `bgc build` makes a crate whose compiled simulator writes the same CSV as the
+/// interpreter (`bgc simulate --interpret`), byte for byte.
+#[test]
+fn built_simulator_writes_what_the_interpreter_writes() {
+    let bgc = env!("CARGO_BIN_EXE_bgc");
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/msd.bg");
+    let dir = std::env::temp_dir().join(format!("bgc-build-test-{}", std::process::id()));
+    let built = std::process::Command::new(bgc)
+        .args(["build", model, "-o"])
+        .arg(&dir)
+        .output()
+        .expect("bgc runs");
+    assert!(
+        built.status.success(),
+        "bgc build failed:\n{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let bin = String::from_utf8(built.stdout).unwrap().trim().to_string();
+    assert!(std::path::Path::new(&bin).is_file(), "no binary at {bin}");
+    for f in ["Cargo.toml", "src/main.rs", "src/model.rs"] {
+        assert!(dir.join(f).is_file(), "{f} missing from the crate");
+    }
+    let flags = [
+        "--t-end", "2", "--dt", "0.1", "--set", "k=150", "--rtol", "1e-8",
+    ];
+    let compiled = std::process::Command::new(&bin)
+        .arg("simulate")
+        .args(flags)
+        .output()
+        .unwrap();
+    let interpreted = std::process::Command::new(bgc)
+        .args(["simulate", model, "--interpret"])
+        .args(flags)
+        .output()
+        .unwrap();
+    assert!(compiled.status.success() && interpreted.status.success());
+    let (a, b) = (
+        String::from_utf8(compiled.stdout).unwrap(),
+        String::from_utf8(interpreted.stdout).unwrap(),
+    );
+    assert_eq!(a.lines().count(), 22, "{a}");
+    assert_eq!(a, b);
+    // `bgc simulate` without --interpret reuses the cached simulator and agrees too.
+    let cached = std::process::Command::new(bgc)
+        .args(["simulate", model])
+        .args(flags)
+        .output()
+        .unwrap();
+    assert!(
+        cached.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cached.stderr)
+    );
+    assert_eq!(String::from_utf8(cached.stdout).unwrap(), a);
+    let _ = std::fs::remove_dir_all(&dir);
+}

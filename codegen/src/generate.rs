@@ -736,6 +736,7 @@ impl<'a> Gen<'a> {
 
             #tables
 
+            #[allow(dead_code)]
             impl #name {
                 /// Number of states.
                 pub const N_STATES: usize = #n;

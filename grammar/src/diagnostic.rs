@@ -191,3 +191,42 @@ pub fn render_diagnostics(sources: &Sources, diags: &[Diagnostic]) -> String {
     }
     out
 }
+
+/// Stack size for the recursive stages (the pest parser recurses a dozen frames per
+/// bracket; elaboration walks expressions recursively). Reserved, not committed.
+const BIG_STACK: usize = 256 << 20;
+
+/// Runs `f` on a thread with a large stack, so that input nested up to the parser's
+/// limits cannot overflow the caller's (possibly small) stack. A panic in `f` becomes
+/// an "internal error" diagnostic instead of unwinding into the caller.
+pub fn with_big_stack<T: Send>(
+    file: FileId,
+    f: impl FnOnce() -> (Option<T>, Vec<Diagnostic>) + Send,
+) -> (Option<T>, Vec<Diagnostic>) {
+    std::thread::scope(|s| {
+        match std::thread::Builder::new()
+            .name("bgc-front-end".into())
+            .stack_size(BIG_STACK)
+            .spawn_scoped(s, f)
+        {
+            Ok(h) => h.join().unwrap_or_else(|_| {
+                (
+                    None,
+                    vec![Diagnostic::error(
+                        "internal error in the compiler (please report this with the model)",
+                        Span::new(file, 0, 0),
+                        "while compiling this file",
+                    )],
+                )
+            }),
+            Err(e) => (
+                None,
+                vec![Diagnostic::error(
+                    format!("cannot start the compiler thread: {e}"),
+                    Span::new(file, 0, 0),
+                    "while compiling this file",
+                )],
+            ),
+        }
+    })
+}

@@ -199,8 +199,12 @@ impl<L> Expr<L> {
             Expr::Neg(a) => Expr::Neg(Box::new(a.map_leaves(f))),
             Expr::Not(a) => Expr::Not(Box::new(a.map_leaves(f))),
             Expr::Table(t, a) => Expr::Table(*t, Box::new(a.map_leaves(f))),
-            Expr::Bin(op, a, b) => Expr::Bin(*op, Box::new(a.map_leaves(f)), Box::new(b.map_leaves(f))),
-            Expr::Call(func, args) => Expr::Call(*func, args.iter().map(|a| a.map_leaves(f)).collect()),
+            Expr::Bin(op, a, b) => {
+                Expr::Bin(*op, Box::new(a.map_leaves(f)), Box::new(b.map_leaves(f)))
+            }
+            Expr::Call(func, args) => {
+                Expr::Call(*func, args.iter().map(|a| a.map_leaves(f)).collect())
+            }
             Expr::If(c, a, b) => Expr::If(
                 Box::new(c.map_leaves(f)),
                 Box::new(a.map_leaves(f)),

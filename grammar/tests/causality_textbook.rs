@@ -183,3 +183,22 @@ fn nonlinear_loop_is_reported_with_its_cycle() {
     }
     insta::assert_snapshot!("nonlinear_loop", plain_text(&d));
 }
+
+#[test]
+fn two_flows_on_a_zero_junction_conflict() {
+    // Two flow sources on one 0-junction and nothing to take the flow difference.
+    use bgc_lang::elaborate::ElementKind::*;
+    use equations_support::{Builder, X};
+    let mut b = Builder::new("two_flows_on_a_node");
+    let s1 = b.lin(Sf, "in", X::num(1.0));
+    let s2 = b.lin(Sf, "out", X::num(2.0));
+    let j = b.junction(Zero, "node");
+    b.bond(s1, j);
+    b.bond(j, s2);
+    let (c, d) = assign(&b.g);
+    assert!(!c.is_valid());
+    assert_eq!(d.len(), 1, "{}", plain_text(&d));
+    assert!(d[0].message.contains("`out`"));
+    assert_eq!(d[0].primary.span, b.g.elements[s2].span);
+    insta::assert_snapshot!("two_flows_on_a_node", plain_text(&d));
+}

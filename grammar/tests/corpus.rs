@@ -20,7 +20,11 @@ fn bg_files(dir: &str) -> Vec<PathBuf> {
 /// Consts given on the command line, from a `// consts: a=1 b=2` first line.
 fn consts_of(path: &Path) -> Vec<(String, f64)> {
     let text = std::fs::read_to_string(path).unwrap_or_default();
-    let Some(rest) = text.lines().next().and_then(|l| l.strip_prefix("// consts:")) else {
+    let Some(rest) = text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("// consts:"))
+    else {
         return Vec::new();
     };
     rest.split_whitespace()
@@ -60,7 +64,11 @@ fn invalid_models_report_errors() {
         let (graph, diags) = elaborate_file(&mut sources, &path, &consts_of(&path));
         let rendered = render_diagnostics(&sources, &diags);
         assert!(has_errors(&diags), "{} has no errors", path.display());
-        assert!(graph.is_none(), "{}: a graph despite errors", path.display());
+        assert!(
+            graph.is_none(),
+            "{}: a graph despite errors",
+            path.display()
+        );
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         insta::assert_snapshot!(format!("invalid_{name}"), rendered);
     }

@@ -324,3 +324,98 @@ fn json_round_trips() {
     let back: System = serde_json::from_str(&json).unwrap();
     assert_eq!(back, s);
 }
+
+/// Two loops that share node b's effort: one tear variable solves both (1x1).
+#[test]
+fn loops_sharing_a_variable_need_one_tear() {
+    let s = system(&ladder());
+    assert!(!s.steps.iter().any(|st| matches!(st, Step::Linear { .. })));
+    let solved = s
+        .steps
+        .iter()
+        .filter(|st| matches!(st, Step::Assign { origin, .. } if origin.what.contains("algebraic loop")))
+        .count();
+    assert_eq!(solved, 1, "{}", s.display());
+    let q = state(&s, "cap.q");
+    let ranges = [
+        (-5.0, 5.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1e-3, 1.0),
+    ];
+    check_against(&s, &ranges, 50, &|_, x, k| {
+        let (i0, r1, r2, r3, r4, r5, c) = (k[0], k[1], k[2], k[3], k[4], k[5], k[6]);
+        let ec = x[q] / c;
+        // Nodal equations of a and b, solved by Cramer's rule:
+        //   (1/r1 + 1/r2) ea - eb/r2 = i0
+        //   -ea/r2 + (1/r2 + 1/r3 + 1/r4) eb = ec/r4
+        let (a11, a12, a21, a22) = (
+            1.0 / r1 + 1.0 / r2,
+            -1.0 / r2,
+            -1.0 / r2,
+            1.0 / r2 + 1.0 / r3 + 1.0 / r4,
+        );
+        let (b1, b2) = (i0, ec / r4);
+        let det = a11 * a22 - a12 * a21;
+        let eb = (a11 * b2 - a21 * b1) / det;
+        vec![(eb - ec) / r4 - ec / r5]
+    });
+    check_power(&s, &ranges);
+    insta::assert_snapshot!("ladder", s.display());
+}
+
+/// A bridge: the loops at b and c share no variable; one 2x2 linear solve.
+#[test]
+fn coupled_loops_are_solved_together() {
+    let s = system(&bridge());
+    let linear: Vec<&Step> = s
+        .steps
+        .iter()
+        .filter(|st| matches!(st, Step::Linear { .. }))
+        .collect();
+    assert_eq!(linear.len(), 1, "{}", s.display());
+    let Step::Linear {
+        unknowns,
+        matrix,
+        rhs,
+        ..
+    } = linear[0]
+    else {
+        unreachable!()
+    };
+    assert_eq!(unknowns.len(), 2, "{}", s.display());
+    assert_eq!((matrix.len(), matrix[0].len(), rhs.len()), (2, 2, 1 + 1));
+    let q = state(&s, "cap.q");
+    let ranges = [
+        (-5.0, 5.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1.0, 100.0),
+        (1e-3, 1.0),
+    ];
+    check_against(&s, &ranges, 50, &|_, x, k| {
+        let (i0, r1, r2, r3, r4, r5, c) = (k[0], k[1], k[2], k[3], k[4], k[5], k[6]);
+        let ea = x[q] / c;
+        // Nodal equations of b and c:
+        //   (1/r1 + 1/r3 + 1/r5) eb - ec/r5 = ea/r1
+        //   -eb/r5 + (1/r2 + 1/r4 + 1/r5) ec = ea/r2
+        let (a11, a12, a21, a22) = (
+            1.0 / r1 + 1.0 / r3 + 1.0 / r5,
+            -1.0 / r5,
+            -1.0 / r5,
+            1.0 / r2 + 1.0 / r4 + 1.0 / r5,
+        );
+        let (b1, b2) = (ea / r1, ea / r2);
+        let det = a11 * a22 - a12 * a21;
+        let eb = (b1 * a22 - a12 * b2) / det;
+        let ec = (a11 * b2 - a21 * b1) / det;
+        vec![i0 - (ea - eb) / r1 - (ea - ec) / r2]
+    });
+    check_power(&s, &ranges);
+    insta::assert_snapshot!("bridge", s.display());
+}

@@ -382,17 +382,42 @@ mod tests {
     #[test]
     fn dual_derivatives_match_central_differences() {
         let x = 0.37;
-        let cases: Vec<(Box<dyn Fn(Dual) -> Dual>, Box<dyn Fn(f64) -> f64>)> = vec![
-            (Box::new(|a: Dual| a.sin() * a.cos()), Box::new(|a: f64| a.sin() * a.cos())),
+        type Case = (Box<dyn Fn(Dual) -> Dual>, Box<dyn Fn(f64) -> f64>);
+        let cases: Vec<Case> = vec![
+            (
+                Box::new(|a: Dual| a.sin() * a.cos()),
+                Box::new(|a: f64| a.sin() * a.cos()),
+            ),
             (Box::new(|a: Dual| a.tan()), Box::new(|a: f64| a.tan())),
-            (Box::new(|a: Dual| a.asin() + a.acos() * 2.0), Box::new(|a: f64| a.asin() + a.acos() * 2.0)),
-            (Box::new(|a: Dual| a.atan2(Dual::from(0.5) + a)), Box::new(|a: f64| a.atan2(0.5 + a))),
-            (Box::new(|a: Dual| a.sinh() / a.cosh() - a.tanh()), Box::new(|a: f64| a.sinh() / a.cosh() - a.tanh())),
-            (Box::new(|a: Dual| a.exp().ln() + a.log10()), Box::new(|a: f64| a.exp().ln() + a.log10())),
-            (Box::new(|a: Dual| a.sqrt() * a.powf(Dual::from(1.7))), Box::new(|a: f64| a.sqrt() * a.powf(1.7))),
+            (
+                Box::new(|a: Dual| a.asin() + a.acos() * 2.0),
+                Box::new(|a: f64| a.asin() + a.acos() * 2.0),
+            ),
+            (
+                Box::new(|a: Dual| a.atan2(Dual::from(0.5) + a)),
+                Box::new(|a: f64| a.atan2(0.5 + a)),
+            ),
+            (
+                Box::new(|a: Dual| a.sinh() / a.cosh() - a.tanh()),
+                Box::new(|a: f64| a.sinh() / a.cosh() - a.tanh()),
+            ),
+            (
+                Box::new(|a: Dual| a.exp().ln() + a.log10()),
+                Box::new(|a: f64| a.exp().ln() + a.log10()),
+            ),
+            (
+                Box::new(|a: Dual| a.sqrt() * a.powf(Dual::from(1.7))),
+                Box::new(|a: f64| a.sqrt() * a.powf(1.7)),
+            ),
             (Box::new(|a: Dual| a.powf(a)), Box::new(|a: f64| a.powf(a))),
-            (Box::new(|a: Dual| a.powi(3) - (-a).abs()), Box::new(|a: f64| a.powi(3) - (-a).abs())),
-            (Box::new(|a: Dual| Dual::from(1.0) / (a * a + 1.0)), Box::new(|a: f64| 1.0 / (a * a + 1.0))),
+            (
+                Box::new(|a: Dual| a.powi(3) - (-a).abs()),
+                Box::new(|a: f64| a.powi(3) - (-a).abs()),
+            ),
+            (
+                Box::new(|a: Dual| Dual::from(1.0) / (a * a + 1.0)),
+                Box::new(|a: f64| 1.0 / (a * a + 1.0)),
+            ),
         ];
         for (i, (dual, real)) in cases.iter().enumerate() {
             let exact = derivative(dual, x);

@@ -573,6 +573,59 @@ fn chains_of_two_ports_compose() {
 }
 
 #[test]
+fn two_ports_to_elements_and_sources() {
+    // j (0, inactive) -> t -> m (I): MSe = t.n * j.e drives m, a trivial driven
+    // partition that absorbed t.
+    let mut n = Net::new("tf_to_element");
+    let s = n.el("s", Sf);
+    let j = n.el("j", Zero);
+    let k = n.el("k", C);
+    let t = n.el("t", TF);
+    let m = n.el("m", I);
+    n.bond(s, j, 10.0);
+    n.bond(j, k, 10.0);
+    n.bond(j, t, 0.1);
+    n.bond(t, m, 0.1);
+    let r = n.run();
+    let (scenario, rep) = only_source(&r);
+    assert_eq!(*scenario, Scenario::TwoPort);
+    let (kind, value, _, _, absorbed, attached, _, _, driven) = source_fields(rep);
+    assert_eq!((kind, value, attached), (SourceKind::MSe, "t.n * j.e", "m"));
+    assert_eq!((absorbed, driven), (&["t".to_string()][..], Some("m")));
+    assert_eq!(elements(partition_of(&r, "m")), set(&["t", "m"]));
+    assert_eq!(partition_of(&r, "m").role, Role::Driven);
+
+    // e (Se) -> t -> j (0, inactive there): carried back through t, the new source
+    // would be an MSe onto the Se that sets j's effort: kept.
+    let mut n = Net::new("se_through_tf");
+    let e = n.el("e", Se);
+    let t = n.el("t", TF);
+    let j = n.el("j", Zero);
+    let k = n.el("k", C);
+    let sf = n.el("sf", Sf);
+    n.bond(e, t, 0.1);
+    n.bond(t, j, 0.1);
+    n.bond(j, k, 10.0);
+    n.bond(sf, j, 10.0);
+    let r = n.run();
+    assert!(r.conditioned.is_empty());
+    assert_eq!(r.not_conditioned.len(), 1);
+    assert_eq!(r.not_conditioned[0].bond, "t->j");
+    assert!(r.not_conditioned[0].reason.contains("Se e"));
+    assert_eq!(r.partitions.len(), 1);
+
+    // A ring of 2-ports has no junction end: never judged, and no panic.
+    let mut n = Net::new("ring");
+    let a = n.el("a", TF);
+    let b = n.el("b", GY);
+    n.bond(a, b, 1.0);
+    n.bond(b, a, 0.0);
+    let r = n.run();
+    assert!(r.conditioned.is_empty());
+    assert_eq!(r.partitions.len(), 1);
+}
+
+#[test]
 fn modulated_two_port_signals_count_in_the_subgraph_that_absorbs_it() {
     // The MTF reads a state of the driven side: once absorbed it is inside that side,
     // so no signal goes back and the partitions stay driving / driven.

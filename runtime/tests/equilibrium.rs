@@ -76,6 +76,19 @@ fn a_spring_that_cannot_carry_the_weight_is_a_clear_error() {
 }
 
 #[test]
+fn a_contact_starting_exactly_on_its_kink_still_finds_the_rest_point() {
+    // At q = 0 the contact force and its derivative are zero: a pure gradient method
+    // would never move q.
+    let (m, c, g) = (1000.0, 1e-6, 9.81);
+    let model = contact(m, c, g);
+    let k = model.prepare(&[]);
+    check_jacobian(&model, &k, 0.0, &[0.0, 1e-3]);
+    let eq = equilibrium(&model, &k, &[0.0, 0.0], &EquilibriumOptions::default()).unwrap();
+    let q = m * g * c;
+    assert!((eq.x[1] - q).abs() < 1e-9 * q, "{} vs {q}", eq.x[1]);
+}
+
+#[test]
 fn no_displacements_and_not_at_rest_is_an_error_naming_the_state() {
     // x' = x^2 at x = 1 has nothing to adjust (both states are integrators).
     let model = blowup();

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use bgc_runtime::cli::{
-    did_you_mean, parse_overrides, run_activity, run_simulate, solve_options, ActivityArgs,
-    SimulateArgs,
+    did_you_mean, main_with_args, parse_overrides, run_activity, run_simulate, solve_options,
+    ActivityArgs, SimulateArgs,
 };
 use bgc_runtime::solve::{Initial, Method, Output};
 use bgc_runtime::Model;
@@ -233,4 +233,52 @@ fn activity_report_as_json_carries_the_measured_activity() {
         .args;
     assert_eq!(run_activity(&model, &a), ExitCode::from(2));
     std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn the_simulator_main_dispatches_subcommands() {
+    let model = oscillator(2.0, 0.125, 0.3);
+    let path = temp("main.csv");
+    let p = path.to_str().unwrap();
+    let run = |a: &[&str]| main_with_args(&model, std::iter::once("osc").chain(a.iter().copied()));
+    assert_eq!(
+        run(&["simulate", "--t-end", "0.5", "-o", p]),
+        ExitCode::SUCCESS
+    );
+    assert_eq!(read_csv(&path).1.len(), 1001);
+    assert_eq!(
+        run(&["activity", "--t-end", "0.5", "-o", p]),
+        ExitCode::SUCCESS
+    );
+    assert_eq!(run(&["info"]), ExitCode::SUCCESS);
+    assert_eq!(run(&["simulate", "--set", "bogus=1"]), ExitCode::from(2));
+    assert_eq!(run(&["frobnicate"]), ExitCode::from(2));
+    assert_eq!(run(&[]), ExitCode::from(2));
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn end_time_comes_from_the_flag_then_the_model_parameter_t_end() {
+    use bgc_runtime::cli::{with_end_time, DEFAULT_END_TIME};
+    use bgc_runtime::{ModelInfo, ParameterInfo};
+    let parameter = |name: &str| ParameterInfo {
+        name: name.into(),
+        default: 0.0,
+        unit: None,
+    };
+    let with_t_end = ModelInfo {
+        parameters: vec![parameter("m"), parameter("t_end")],
+        ..ModelInfo::default()
+    };
+    let without = ModelInfo {
+        parameters: vec![parameter("m")],
+        ..ModelInfo::default()
+    };
+    let k = [1.0, 60.0];
+    let resolved = |args: &SimulateArgs, info: &ModelInfo| {
+        solve_options(&with_end_time(args, info, &k), None).t_end
+    };
+    assert_eq!(resolved(&sim_args(&[]), &with_t_end), 60.0);
+    assert_eq!(resolved(&sim_args(&["--t-end", "2"]), &with_t_end), 2.0);
+    assert_eq!(resolved(&sim_args(&[]), &without), DEFAULT_END_TIME);
 }

@@ -407,6 +407,11 @@ fn text(v: &Value) -> String {
             diff
         );
     }
+    let _ = writeln!(
+        out,
+        "(rigid modes: FE omega^2 is zero up to rounding, shown as sign(omega^2) sqrt(|omega^2|); \
+         rel. diff = (FE - analytic) / analytic)"
+    );
     let points = v["points"].as_array().cloned().unwrap_or_default();
     if !points.is_empty() {
         let modes = points[0]["analytic"].as_array().map_or(0, |a| a.len());

@@ -41,7 +41,8 @@ pub fn run(args: Args) -> ExitCode {
     }
     match graph {
         Some(g) if !has_errors(&diags) => {
-            let states = g.elements.iter().filter(|e| e.kind.is_storage()).count() + g.integrators.len();
+            let states =
+                g.elements.iter().filter(|e| e.kind.is_storage()).count() + g.integrators.len();
             let junctions = g
                 .elements
                 .iter()

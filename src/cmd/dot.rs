@@ -133,3 +133,83 @@ pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
     out.push_str("}\n");
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+
+    fn textbook(name: &str) -> (Graph, Causality) {
+        let mut sources = Sources::default();
+        let path = PathBuf::from(format!("tests/textbook/{name}.bg"));
+        let (g, d) = elaborate_file(&mut sources, &path, &[]);
+        assert!(
+            !has_errors(&d),
+            "{}",
+            bgc_lang::render_diagnostics(&sources, &d)
+        );
+        let g = g.unwrap();
+        let (c, _) = assign(&g);
+        (g, c)
+    }
+
+    #[test]
+    fn strokes_sit_at_the_effort_receiving_end() {
+        let (g, c) = textbook("quarter_car");
+        let dot = to_dot(&g, &c, &[]);
+        let edge = |from: &str, to: &str| {
+            let f = g.elements.iter().position(|e| e.name == from).unwrap();
+            let t = g.elements.iter().position(|e| e.name == to).unwrap();
+            let prefix = format!("  n{f} -> n{t} [");
+            dot.lines()
+                .find(|l| l.starts_with(&prefix))
+                .unwrap_or_else(|| panic!("no edge {from}->{to} in\n{dot}"))
+                .to_string()
+        };
+        // The road (a flow source) receives the effort: stroke at its own end.
+        assert!(edge("road", "contact").contains("arrowhead=lvee, arrowtail=tee"));
+        // The tyre (C, integral) sets the effort: the junction receives it.
+        assert!(edge("contact", "tyre").contains("arrowhead=lvee, arrowtail=tee"));
+        // The inertia (I, integral) receives the effort.
+        assert!(edge("wheel", "unsprung").contains("arrowhead=teelvee, arrowtail=none"));
+        assert_eq!(dot.matches(" -> ").count(), g.bonds.len());
+    }
+
+    #[test]
+    fn graphviz_renders_every_textbook_graph() {
+        for name in [
+            "rlc",
+            "lever",
+            "dc_motor",
+            "network",
+            "quarter_car",
+            "rr_loop",
+            "two_efforts",
+        ] {
+            let (g, c) = textbook(name);
+            let dot = to_dot(&g, &c, &[0]);
+            let child = Command::new("dot")
+                .arg("-Tsvg")
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn();
+            let Ok(mut child) = child else {
+                eprintln!("Graphviz `dot` is not installed: rendering not checked");
+                return;
+            };
+            child
+                .stdin
+                .take()
+                .unwrap()
+                .write_all(dot.as_bytes())
+                .unwrap();
+            let out = child.wait_with_output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{name}: {err}\n{dot}");
+            assert!(err.trim().is_empty(), "{name}: Graphviz warned: {err}");
+            assert!(String::from_utf8_lossy(&out.stdout).contains("<svg"));
+        }
+    }
+}

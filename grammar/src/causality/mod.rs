@@ -496,7 +496,19 @@ fn check(g: &Graph, c: &Causality, cause: &[Option<ElementId>]) -> Vec<Diagnosti
                             describe(g, by)
                         ),
                     );
-                    if let Some(k) = cause[b] {
+                    if g.elements[by].kind.is_junction() {
+                        let (common, other) = if g.elements[by].kind == ElementKind::Zero {
+                            ("effort", "flow")
+                        } else {
+                            ("flow", "effort")
+                        };
+                        d = d.with_note(format!(
+                            "{} needs exactly one bond to bring its {common}; every other \
+                             neighbour fixes its {other}, so this bond would have to bring \
+                             it, which the source cannot",
+                            describe(g, by)
+                        ));
+                    } else if let Some(k) = cause[b] {
                         if k != el && k != by {
                             d = d.with_note(format!(
                                 "the {own} was imposed through {}; there the source \

@@ -111,7 +111,11 @@ fn write_expr(g: &Graph, e: &GExpr, outer: u8, s: &mut String) {
             }
             // Left-associative except `^`: the right operand of an equal-precedence
             // operator needs brackets (a - (b - c)), the left one does not.
-            let (lp, rp) = if *op == BinOp::Pow { (p + 1, p) } else { (p, p + 1) };
+            let (lp, rp) = if *op == BinOp::Pow {
+                (p + 1, p)
+            } else {
+                (p, p + 1)
+            };
             write_expr(g, a, lp, s);
             let _ = write!(s, " {} ", op.symbol());
             write_expr(g, b, rp, s);
@@ -154,7 +158,11 @@ pub fn dump(g: &Graph) -> String {
     let _ = writeln!(s, "model {}", g.name);
     let _ = writeln!(s, "params ({}):", g.params.len());
     for p in &g.params {
-        let unit = p.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default();
+        let unit = p
+            .unit
+            .as_ref()
+            .map(|u| format!(" [{u}]"))
+            .unwrap_or_default();
         let _ = writeln!(s, "  {} = {}{}", p.name, expr_string(g, &p.default), unit);
     }
     let _ = writeln!(s, "elements ({}):", g.elements.len());
@@ -233,12 +241,11 @@ pub fn dump(g: &Graph) -> String {
     if !g.tables.is_empty() {
         let _ = writeln!(s, "tables ({}):", g.tables.len());
         for t in &g.tables {
-            let rows: Vec<String> = t
-                .xs
-                .iter()
-                .zip(&t.ys)
-                .map(|(x, y)| format!("({}, {})", num(*x), num(*y)))
-                .collect();
+            let rows: Vec<String> =
+                t.xs.iter()
+                    .zip(&t.ys)
+                    .map(|(x, y)| format!("({}, {})", num(*x), num(*y)))
+                    .collect();
             let _ = writeln!(s, "  {} = [{}]", t.name, rows.join(", "));
         }
     }

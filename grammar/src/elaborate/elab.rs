@@ -14,7 +14,7 @@ pub(super) type ScopeId = usize;
 
 /// Most declarations (elements, parameters, loop iterations, ...) one model may expand
 /// to; stops runaway loops and exponential instance trees.
-const BUDGET: usize = 2_000_000;
+const BUDGET: usize = 500_000;
 /// Deepest chain of submodel instances.
 const MAX_INSTANCE_DEPTH: usize = 64;
 
@@ -336,7 +336,11 @@ fn bin_f64(op: BinOp, a: f64, b: f64) -> f64 {
 /// "a" or "an" before an element keyword, as it is read aloud.
 fn article(kind: ElementKind) -> &'static str {
     match kind {
-        ElementKind::C | ElementKind::TF | ElementKind::GY | ElementKind::Zero | ElementKind::One => "a",
+        ElementKind::C
+        | ElementKind::TF
+        | ElementKind::GY
+        | ElementKind::Zero
+        | ElementKind::One => "a",
         _ => "an",
     }
 }
@@ -453,7 +457,8 @@ impl El<'_> {
                                 .with_label(prev, "first defined here"),
                             );
                         } else {
-                            self.submodels.insert(b.name.name.clone(), Rc::new(b.clone()));
+                            self.submodels
+                                .insert(b.name.name.clone(), Rc::new(b.clone()));
                         }
                     }
                     ast::Item::Model(b) if *fid == main => {
@@ -478,8 +483,14 @@ impl El<'_> {
         let Some(model) = model else {
             let end = self.sources.get(main).text.len();
             self.error(
-                Diagnostic::error("no `model` in this file", Span::new(main, 0, end.min(1)), "expected `model name { ... }`")
-                    .with_note("submodels alone cannot be elaborated; define a `model` that instantiates them"),
+                Diagnostic::error(
+                    "no `model` in this file",
+                    Span::new(main, 0, end.min(1)),
+                    "expected `model name { ... }`",
+                )
+                .with_note(
+                    "submodels alone cannot be elaborated; define a `model` that instantiates them",
+                ),
             );
             return None;
         };
@@ -514,7 +525,12 @@ impl El<'_> {
         self.assemble(&model.name.name)
     }
 
-    pub fn new_scope(&mut self, prefix: String, parent: Option<ScopeId>, kind: ScopeKind) -> ScopeId {
+    pub fn new_scope(
+        &mut self,
+        prefix: String,
+        parent: Option<ScopeId>,
+        kind: ScopeKind,
+    ) -> ScopeId {
         let id = self.scopes.len();
         self.scopes.push(Scope {
             prefix,
@@ -530,7 +546,13 @@ impl El<'_> {
 
     /// Declares `name` in the scope that `scope` declares into. Returns the full
     /// hierarchical name, or None for a duplicate (reported).
-    pub fn declare(&mut self, scope: ScopeId, name: &str, entity: Entity, span: Span) -> Option<String> {
+    pub fn declare(
+        &mut self,
+        scope: ScopeId,
+        name: &str,
+        entity: Entity,
+        span: Span,
+    ) -> Option<String> {
         let target = self.scopes[scope].declare_into;
         if let Some(prev) = self.scopes[target].names.get(name) {
             let prev = prev.span;
@@ -538,8 +560,12 @@ impl El<'_> {
             self.once(
                 span,
                 "dup",
-                Diagnostic::error(format!("duplicate name `{full}`"), span, "declared again here")
-                    .with_label(prev, "first declared here"),
+                Diagnostic::error(
+                    format!("duplicate name `{full}`"),
+                    span,
+                    "declared again here",
+                )
+                .with_label(prev, "first declared here"),
             );
             return None;
         }
@@ -621,7 +647,9 @@ impl El<'_> {
                 unit,
                 span,
             } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 // A parameter bound by the instance takes the bound expression (in the
                 // scope of the instance statement) as its default.
                 let src = match self.take_arg(scope, &n) {
@@ -641,7 +669,9 @@ impl El<'_> {
                 }
             }
             Stmt::Input { name, span } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 let src = match self.take_arg(scope, &n) {
                     Some((e, sc)) => Src::Ast(e, sc),
                     None => {
@@ -652,8 +682,9 @@ impl El<'_> {
                             "declared here",
                         );
                         d = match inst {
-                            Some(sp) => d
-                                .with_label(sp, format!("this instance does not give `{n} = ...`")),
+                            Some(sp) => {
+                                d.with_label(sp, format!("this instance does not give `{n} = ...`"))
+                            }
                             None => d.with_note(
                                 "only a submodel has inputs; in the model use a `signal`",
                             ),
@@ -674,14 +705,19 @@ impl El<'_> {
             }
             Stmt::Const(c) => self.declare_const(c, scope),
             Stmt::Table { name, source, span } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 let full = format!("{}{}", self.prefix_of(scope), n);
                 let rows = match source {
                     TableSource::File { path, span: ps } => self.load_csv(path, *ps, *span, &full),
                     TableSource::Inline(rows) => self.inline_table(rows, scope, *span, &full),
                 };
                 let id = self.tables.len();
-                if self.declare(scope, &n, Entity::Table(id), name.span).is_some() {
+                if self
+                    .declare(scope, &n, Entity::Table(id), name.span)
+                    .is_some()
+                {
                     let (xs, ys) = rows.unwrap_or((vec![0.0], vec![0.0]));
                     self.tables.push(Table {
                         name: full,
@@ -692,7 +728,9 @@ impl El<'_> {
                 }
             }
             Stmt::Signal { name, expr, span } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 let id = self.signals.len();
                 if let Some(full) = self.declare(scope, &n, Entity::Signal(id), name.span) {
                     self.signals.push(PSignal {
@@ -704,15 +742,21 @@ impl El<'_> {
                 }
             }
             Stmt::Output { name, expr, span } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 let full = format!("{}{}", self.prefix_of(scope), n);
                 if let Some(prev) = self.outputs.iter().find(|o| o.name == full) {
                     let prev = prev.span;
                     self.once(
                         *span,
                         "dup",
-                        Diagnostic::error(format!("duplicate output `{full}`"), name.span, "declared again here")
-                            .with_label(prev, "first declared here"),
+                        Diagnostic::error(
+                            format!("duplicate output `{full}`"),
+                            name.span,
+                            "declared again here",
+                        )
+                        .with_label(prev, "first declared here"),
                     );
                     return;
                 }
@@ -733,7 +777,9 @@ impl El<'_> {
                 members,
                 span,
             } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 let id = self.groups.len();
                 if let Some(full) = self.declare(scope, &n, Entity::Group(id), name.span) {
                     self.groups.push(PGroup {
@@ -752,7 +798,8 @@ impl El<'_> {
                 body,
                 span,
             } => {
-                let (Some(a), Some(b)) = (self.const_eval(from, scope), self.const_eval(to, scope)) else {
+                let (Some(a), Some(b)) = (self.const_eval(from, scope), self.const_eval(to, scope))
+                else {
                     return;
                 };
                 for (v, e) in [(a, from), (b, to)] {
@@ -797,7 +844,9 @@ impl El<'_> {
                 points,
                 span,
             } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 self.expand_beam(&n, name.span, args, points, *span, scope);
             }
             Stmt::Element {
@@ -807,7 +856,9 @@ impl El<'_> {
                 law,
                 span,
             } => {
-                let Some(n) = self.decl_name(name, scope) else { return };
+                let Some(n) = self.decl_name(name, scope) else {
+                    return;
+                };
                 let id = self.elements.len();
                 if let Some(full) = self.declare(scope, &n, Entity::Element(id), name.span) {
                     self.elements.push(PElement {
@@ -867,7 +918,9 @@ impl El<'_> {
         span: Span,
         scope: ScopeId,
     ) {
-        let Some(n) = self.decl_name(name, scope) else { return };
+        let Some(n) = self.decl_name(name, scope) else {
+            return;
+        };
         let Some(def) = self.submodels.get(&submodel.name).cloned() else {
             let mut d = Diagnostic::error(
                 format!("unknown submodel `{}`", submodel.name),
@@ -883,7 +936,9 @@ impl El<'_> {
             self.once(submodel.span, "unknown-submodel", d);
             return;
         };
-        if self.instance_stack.contains(&def.name.name) || self.instance_stack.len() >= MAX_INSTANCE_DEPTH {
+        if self.instance_stack.contains(&def.name.name)
+            || self.instance_stack.len() >= MAX_INSTANCE_DEPTH
+        {
             let mut chain = self.instance_stack.clone();
             chain.push(def.name.name.clone());
             self.once(
@@ -902,8 +957,12 @@ impl El<'_> {
         for a in args {
             if let Some(prev) = seen_args.insert(&a.name.name, a.name.span) {
                 self.error(
-                    Diagnostic::error(format!("`{}` is bound twice", a.name.name), a.name.span, "bound again")
-                        .with_label(prev, "first bound here"),
+                    Diagnostic::error(
+                        format!("`{}` is bound twice", a.name.name),
+                        a.name.span,
+                        "bound again",
+                    )
+                    .with_label(prev, "first bound here"),
                 );
             }
         }
@@ -927,7 +986,10 @@ impl El<'_> {
                     .collect(),
             },
         );
-        if self.declare(scope, &n, Entity::Scope(inst), name.span).is_none() {
+        if self
+            .declare(scope, &n, Entity::Scope(inst), name.span)
+            .is_none()
+        {
             return;
         }
         self.instance_stack.push(def.name.name.clone());
@@ -946,7 +1008,9 @@ impl El<'_> {
             .body
             .iter()
             .filter_map(|s| match s {
-                Stmt::Param { name, .. } | Stmt::Input { name, .. } => Some(name.ident.name.clone()),
+                Stmt::Param { name, .. } | Stmt::Input { name, .. } => {
+                    Some(name.ident.name.clone())
+                }
                 _ => None,
             })
             .collect();
@@ -955,7 +1019,10 @@ impl El<'_> {
                 continue; // the duplicate binding, reported above
             }
             let mut d = Diagnostic::error(
-                format!("submodel `{}` has no parameter or input `{a}`", def.name.name),
+                format!(
+                    "submodel `{}` has no parameter or input `{a}`",
+                    def.name.name
+                ),
                 sp,
                 "unknown argument",
             );
@@ -980,7 +1047,10 @@ impl El<'_> {
                     .map(|(n, _)| n.clone())
                     .collect();
                 let mut d = Diagnostic::error(
-                    format!("port `{}` of submodel `{}` is not an element inside it", p.name, def.name.name),
+                    format!(
+                        "port `{}` of submodel `{}` is not an element inside it",
+                        p.name, def.name.name
+                    ),
                     p.span,
                     "no element of this name in the submodel",
                 );
@@ -992,7 +1062,13 @@ impl El<'_> {
         }
     }
 
-    fn load_csv(&mut self, path: &str, path_span: Span, decl: Span, name: &str) -> Option<(Vec<f64>, Vec<f64>)> {
+    fn load_csv(
+        &mut self,
+        path: &str,
+        path_span: Span,
+        decl: Span,
+        name: &str,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
         let full = self.file_dir(path_span.file).join(path);
         match super::read_source(&full) {
             Err(msg) => {
@@ -1042,7 +1118,8 @@ impl El<'_> {
         let mut ys = Vec::new();
         let mut ok = true;
         for (x, y) in rows {
-            let (Some(xv), Some(yv)) = (self.const_eval(x, scope), self.const_eval(y, scope)) else {
+            let (Some(xv), Some(yv)) = (self.const_eval(x, scope), self.const_eval(y, scope))
+            else {
                 ok = false;
                 continue;
             };
@@ -1065,7 +1142,11 @@ impl El<'_> {
             ys.push(yv);
         }
         if xs.is_empty() && ok {
-            self.once(decl, "table", Diagnostic::error(format!("table `{name}` has no rows"), decl, "empty table"));
+            self.once(
+                decl,
+                "table",
+                Diagnostic::error(format!("table `{name}` has no rows"), decl, "empty table"),
+            );
             ok = false;
         }
         ok.then_some((xs, ys))
@@ -1097,7 +1178,11 @@ impl El<'_> {
     }
 
     fn unknown(&mut self, name: &str, span: Span, candidates: Vec<String>, context: &str) {
-        let mut d = Diagnostic::error(format!("unknown name `{name}`{context}"), span, "not declared");
+        let mut d = Diagnostic::error(
+            format!("unknown name `{name}`{context}"),
+            span,
+            "not declared",
+        );
         if let Some(s) = did_you_mean(name, candidates.iter().map(String::as_str)) {
             d = d.with_note(s);
         }
@@ -1107,9 +1192,18 @@ impl El<'_> {
     /// Follows a dotted path as far as it names declared things. Returns the entity
     /// reached and how many segments that took. `for_bond`: members of an instance
     /// must be its ports.
-    fn walk(&mut self, path: &ast::Path, scope: ScopeId, for_bond: bool) -> Option<(Entity, usize)> {
+    fn walk(
+        &mut self,
+        path: &ast::Path,
+        scope: ScopeId,
+        for_bond: bool,
+    ) -> Option<(Entity, usize)> {
         let Some(Segment::Name(first)) = path.segments.first() else {
-            self.error(Diagnostic::error("a name cannot start with a number", path.span, "here"));
+            self.error(Diagnostic::error(
+                "a name cannot start with a number",
+                path.span,
+                "here",
+            ));
             return None;
         };
         let name = self.decl_name(first, scope)?;
@@ -1132,9 +1226,10 @@ impl El<'_> {
             if for_bond {
                 if let Entity::Element(e) = d.entity {
                     let (is_port, ports) = match &self.scopes[s].kind {
-                        ScopeKind::Instance { ports, .. } => {
-                            (ports.iter().any(|p| p.name == key), ports.iter().map(|p| p.name.clone()).collect::<Vec<_>>())
-                        }
+                        ScopeKind::Instance { ports, .. } => (
+                            ports.iter().any(|p| p.name == key),
+                            ports.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+                        ),
                         ScopeKind::Beam => (self.elements[e].kind.is_junction(), Vec::new()),
                         _ => (true, Vec::new()),
                     };
@@ -1146,7 +1241,9 @@ impl El<'_> {
                             "not a port",
                         );
                         d = if ports.is_empty() {
-                            d.with_note("a beam is bonded at its junctions (points, heave, pitch, modes)")
+                            d.with_note(
+                                "a beam is bonded at its junctions (points, heave, pitch, modes)",
+                            )
                         } else {
                             d.with_note(format!("its ports are: {}", ports.join(", ")))
                         };
@@ -1168,14 +1265,19 @@ impl El<'_> {
         match &e.kind {
             K::Num(v) => Some(*v),
             K::Neg(a) => Some(-self.const_eval(a, scope)?),
-            K::Not(a) => Some(if self.const_eval(a, scope)? == 0.0 { 1.0 } else { 0.0 }),
+            K::Not(a) => Some(if self.const_eval(a, scope)? == 0.0 {
+                1.0
+            } else {
+                0.0
+            }),
             K::Bin(op, a, b) => {
                 let x = self.const_eval(a, scope);
                 let y = self.const_eval(b, scope);
                 Some(bin_f64(*op, x?, y?))
             }
             K::Call(f, args) => {
-                let vals: Vec<Option<f64>> = args.iter().map(|a| self.const_eval(a, scope)).collect();
+                let vals: Vec<Option<f64>> =
+                    args.iter().map(|a| self.const_eval(a, scope)).collect();
                 if f.name == "if" && args.len() == 3 {
                     let v: Option<Vec<f64>> = vals.into_iter().collect();
                     let v = v?;
@@ -1253,7 +1355,11 @@ impl El<'_> {
 
     // ---------------------------------------------------------------- connect
 
-    fn resolve_end(&mut self, path: &ast::Path, scope: ScopeId) -> Option<(ElementId, Option<u32>)> {
+    fn resolve_end(
+        &mut self,
+        path: &ast::Path,
+        scope: ScopeId,
+    ) -> Option<(ElementId, Option<u32>)> {
         let (ent, used) = self.walk(path, scope, true)?;
         let Entity::Element(el) = ent else {
             self.error(Diagnostic::error(
@@ -1280,14 +1386,21 @@ impl El<'_> {
                     return None;
                 }
                 if *n != 1 && *n != 2 {
-                    self.error(Diagnostic::error(format!("a 2-port has ports 1 and 2, not {n}"), *sp, "no such port"));
+                    self.error(Diagnostic::error(
+                        format!("a 2-port has ports 1 and 2, not {n}"),
+                        *sp,
+                        "no such port",
+                    ));
                     return None;
                 }
                 Some((el, Some(*n)))
             }
             [s, ..] => {
                 self.error(Diagnostic::error(
-                    format!("`{}` is an element; a bond end is an element or a port `.1`/`.2`", self.elements[el].name),
+                    format!(
+                        "`{}` is an element; a bond end is an element or a port `.1`/`.2`",
+                        self.elements[el].name
+                    ),
                     s.span(),
                     "unexpected",
                 ));
@@ -1307,10 +1420,15 @@ impl El<'_> {
                 ));
                 continue;
             }
-            let ends: Vec<Option<(ElementId, Option<u32>)>> =
-                pb.chain.iter().map(|p| self.resolve_end(p, pb.scope)).collect();
+            let ends: Vec<Option<(ElementId, Option<u32>)>> = pb
+                .chain
+                .iter()
+                .map(|p| self.resolve_end(p, pb.scope))
+                .collect();
             for (i, w) in ends.windows(2).enumerate() {
-                let (Some((a, ap)), Some((b, bp))) = (w[0], w[1]) else { continue };
+                let (Some((a, ap)), Some((b, bp))) = (w[0], w[1]) else {
+                    continue;
+                };
                 let span = pb.chain[i].span.to(pb.chain[i + 1].span);
                 if a == b {
                     self.error(Diagnostic::error(
@@ -1321,9 +1439,15 @@ impl El<'_> {
                     continue;
                 }
                 let id = self.bonds.len();
-                let name = pb.name.as_ref().map(|n| format!("{}{}", self.prefix_of(pb.scope), n.name));
+                let name = pb
+                    .name
+                    .as_ref()
+                    .map(|n| format!("{}{}", self.prefix_of(pb.scope), n.name));
                 if let Some(n) = &pb.name {
-                    if self.declare(pb.scope, &n.name, Entity::Bond(id), n.span).is_none() {
+                    if self
+                        .declare(pb.scope, &n.name, Entity::Bond(id), n.span)
+                        .is_none()
+                    {
                         continue;
                     }
                 }
@@ -1385,7 +1509,11 @@ impl El<'_> {
                         if n == 1 { "" } else { "s" },
                         article(kind),
                         kind.keyword(),
-                        if want == 1 { "exactly one" } else { "exactly two" }
+                        if want == 1 {
+                            "exactly one"
+                        } else {
+                            "exactly two"
+                        }
                     ),
                     el_span,
                     format!("{n} bond{}", if n == 1 { "" } else { "s" }),
@@ -1427,7 +1555,11 @@ impl El<'_> {
                 None => {
                     let both_in = into(b0);
                     let msg = if p0.is_some() && p0 == p1 {
-                        format!("both bonds of `{}` are on port {}", el_name, p0.unwrap_or(0))
+                        format!(
+                            "both bonds of `{}` are on port {}",
+                            el_name,
+                            p0.unwrap_or(0)
+                        )
                     } else {
                         format!(
                             "cannot tell port 1 from port 2 of `{}`: both bonds point {} it",
@@ -1497,7 +1629,9 @@ impl El<'_> {
         for g in 0..self.groups.len() {
             let pending = std::mem::take(&mut self.groups[g].pending);
             for (p, sc) in pending {
-                let Some((ent, used)) = self.walk(&p, sc, false) else { continue };
+                let Some((ent, used)) = self.walk(&p, sc, false) else {
+                    continue;
+                };
                 let m = match ent {
                     _ if used < p.segments.len() => None,
                     Entity::Element(e) => Some(Member::Element(e)),
@@ -1510,7 +1644,14 @@ impl El<'_> {
                     None => self.error(Diagnostic::error(
                         "a group lists elements, groups or submodel instances",
                         p.span,
-                        format!("this is {}", if used < p.segments.len() { "not a name of one" } else { ent.what() }),
+                        format!(
+                            "this is {}",
+                            if used < p.segments.len() {
+                                "not a name of one"
+                            } else {
+                                ent.what()
+                            }
+                        ),
                     )),
                 }
             }
@@ -1527,7 +1668,9 @@ impl El<'_> {
     }
 
     fn resolve_init(&mut self, init: &PInit) {
-        let Some((ent, used)) = self.walk(&init.target, init.scope, false) else { return };
+        let Some((ent, used)) = self.walk(&init.target, init.scope, false) else {
+            return;
+        };
         let rest = &init.target.segments[used..];
         let el = match (ent, rest) {
             (Entity::Element(e), [Segment::Name(n)]) if n.indices.is_empty() => {
@@ -1555,8 +1698,12 @@ impl El<'_> {
             self.once(
                 init.span,
                 "init",
-                Diagnostic::error(format!("`{}` is initialised twice", self.elements[e].name), init.span, "again here")
-                    .with_label(prev, "first here"),
+                Diagnostic::error(
+                    format!("`{}` is initialised twice", self.elements[e].name),
+                    init.span,
+                    "again here",
+                )
+                .with_label(prev, "first here"),
             );
             return;
         }
@@ -1565,8 +1712,12 @@ impl El<'_> {
     }
 
     fn resolve_law(&mut self, i: ElementId) {
-        let LawSrc::Ast(law, sc) = std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None)) else {
-            if let LawSrc::Built(l) = std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None)) {
+        let LawSrc::Ast(law, sc) =
+            std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None))
+        else {
+            if let LawSrc::Built(l) =
+                std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None))
+            {
                 self.elements[i].law = l;
             }
             return;
@@ -1581,14 +1732,22 @@ impl El<'_> {
                     self.once(
                         span,
                         "law",
-                        Diagnostic::error(format!("{} `{name}` needs a value", kind.keyword()), span, "no law")
-                            .with_note(format!("for example `{} {short} = 1;`", kind.keyword())),
+                        Diagnostic::error(
+                            format!("{} `{name}` needs a value", kind.keyword()),
+                            span,
+                            "no law",
+                        )
+                        .with_note(format!("for example `{} {short} = 1;`", kind.keyword())),
                     );
                 }
             }
             LawSyntax::Linear(e) => {
                 if kind.is_junction() {
-                    self.once(span, "law", Diagnostic::error("a junction has no law", e.span, "remove this"));
+                    self.once(
+                        span,
+                        "law",
+                        Diagnostic::error("a junction has no law", e.span, "remove this"),
+                    );
                     return;
                 }
                 let mut ctx = self.ctx(Place::Value, &name);
@@ -1637,8 +1796,16 @@ impl El<'_> {
                     self.once(
                         output.span,
                         "law",
-                        Diagnostic::error(format!("{} `{name}` cannot define `{}`", kind.keyword(), output.name), output.span, "not allowed here")
-                            .with_note(hint),
+                        Diagnostic::error(
+                            format!(
+                                "{} `{name}` cannot define `{}`",
+                                kind.keyword(),
+                                output.name
+                            ),
+                            output.span,
+                            "not allowed here",
+                        )
+                        .with_note(hint),
                     );
                     return;
                 };
@@ -1664,7 +1831,10 @@ impl El<'_> {
                         .with_note("write the law in explicit form: output = expression of the other variables"),
                     );
                 }
-                self.elements[i].law = Law::Equation { output: out, expr: g };
+                self.elements[i].law = Law::Equation {
+                    output: out,
+                    expr: g,
+                };
             }
         }
     }
@@ -1686,7 +1856,14 @@ impl El<'_> {
         }
     }
 
-    fn resolve_call(&mut self, f: &ast::Ident, args: &[ast::Expr], span: Span, scope: ScopeId, ctx: &mut Ctx) -> GExpr {
+    fn resolve_call(
+        &mut self,
+        f: &ast::Ident,
+        args: &[ast::Expr],
+        span: Span,
+        scope: ScopeId,
+        ctx: &mut Ctx,
+    ) -> GExpr {
         let zero = Expr::Num(0.0);
         match f.name.as_str() {
             "if" => {
@@ -1694,7 +1871,11 @@ impl El<'_> {
                     self.once(
                         f.span,
                         "arity",
-                        Diagnostic::error(format!("`if` takes 3 arguments, found {}", args.len()), f.span, "if(condition, then, else)"),
+                        Diagnostic::error(
+                            format!("`if` takes 3 arguments, found {}", args.len()),
+                            f.span,
+                            "if(condition, then, else)",
+                        ),
                     );
                     return zero;
                 }
@@ -1706,8 +1887,12 @@ impl El<'_> {
             "integral" => {
                 if ctx.place != Place::Signal {
                     self.error(
-                        Diagnostic::error("`integral` may only appear in a signal or an output", f.span, "not allowed here")
-                            .with_note("define `signal x = integral(rate, initial);` and use `x` here"),
+                        Diagnostic::error(
+                            "`integral` may only appear in a signal or an output",
+                            f.span,
+                            "not allowed here",
+                        )
+                        .with_note("define `signal x = integral(rate, initial);` and use `x` here"),
                     );
                     return zero;
                 }
@@ -1769,22 +1954,34 @@ impl El<'_> {
             }
             Some(other) => {
                 self.error(Diagnostic::error(
-                    format!("`{}` is {}, not a function or a table", f.name, other.what()),
+                    format!(
+                        "`{}` is {}, not a function or a table",
+                        f.name,
+                        other.what()
+                    ),
                     f.span,
                     "called here",
                 ));
                 zero
             }
             None => {
-                let mut cands: Vec<String> = Func::ALL.iter().map(|f| f.name().to_string()).collect();
+                let mut cands: Vec<String> =
+                    Func::ALL.iter().map(|f| f.name().to_string()).collect();
                 cands.push("if".into());
                 cands.push("integral".into());
                 for n in self.visible(scope) {
-                    if matches!(self.lookup(scope, &n).map(|d| d.entity), Some(Entity::Table(_))) {
+                    if matches!(
+                        self.lookup(scope, &n).map(|d| d.entity),
+                        Some(Entity::Table(_))
+                    ) {
                         cands.push(n);
                     }
                 }
-                let mut d = Diagnostic::error(format!("unknown function `{}`", f.name), f.span, "not a function or table");
+                let mut d = Diagnostic::error(
+                    format!("unknown function `{}`", f.name),
+                    f.span,
+                    "not a function or table",
+                );
                 if let Some(s) = did_you_mean(&f.name, cands.iter().map(String::as_str)) {
                     d = d.with_note(s);
                 }
@@ -1833,7 +2030,11 @@ impl El<'_> {
             (Entity::Bond(b), Some(("f", _))) => Some(Expr::Leaf(Quantity::Flow(b))),
             (Entity::Element(el), Some((v, vs))) => self.element_variable(el, v, vs),
             (Entity::Table(_), None) => {
-                self.error(Diagnostic::error("a table is called like a function", p.span, "write `name(x)`"));
+                self.error(Diagnostic::error(
+                    "a table is called like a function",
+                    p.span,
+                    "write `name(x)`",
+                ));
                 None
             }
             (Entity::Element(el), None) => {
@@ -1884,15 +2085,27 @@ impl El<'_> {
                     ));
                     return None;
                 };
-                Some(if v == "e" { Quantity::Effort(b) } else { Quantity::Flow(b) })
+                Some(if v == "e" {
+                    Quantity::Effort(b)
+                } else {
+                    Quantity::Flow(b)
+                })
             }
             (ElementKind::Zero, "f") | (ElementKind::One, "e") => {
                 let d = Diagnostic::error(
                     format!(
                         "a {}-junction has one {} but a different {} on every bond",
                         kind.keyword(),
-                        if kind == ElementKind::Zero { "effort" } else { "flow" },
-                        if kind == ElementKind::Zero { "flow" } else { "effort" }
+                        if kind == ElementKind::Zero {
+                            "effort"
+                        } else {
+                            "flow"
+                        },
+                        if kind == ElementKind::Zero {
+                            "flow"
+                        } else {
+                            "effort"
+                        }
                     ),
                     span,
                     format!("`{name}.{v}` is ambiguous"),
@@ -1903,11 +2116,19 @@ impl El<'_> {
             }
             (_, "e" | "f") if !kind.is_junction() && !kind.is_two_port() => {
                 let b = bond(0)?; // a missing bond is reported by the bond count check
-                Some(if v == "e" { Quantity::Effort(b) } else { Quantity::Flow(b) })
+                Some(if v == "e" {
+                    Quantity::Effort(b)
+                } else {
+                    Quantity::Flow(b)
+                })
             }
             (_, "e1" | "f1" | "e2" | "f2") if kind.is_two_port() => {
                 let b = bond(if v.ends_with('1') { 0 } else { 1 })?;
-                Some(if v.starts_with('e') { Quantity::Effort(b) } else { Quantity::Flow(b) })
+                Some(if v.starts_with('e') {
+                    Quantity::Effort(b)
+                } else {
+                    Quantity::Flow(b)
+                })
             }
             _ => None,
         };
@@ -1943,7 +2164,13 @@ impl El<'_> {
         while let Some((s, _)) = queue.pop() {
             if visited.insert(s) {
                 let via = Some(self.signals[s].name.clone());
-                self.scan(&self.signals[s].expr, via, &mut queue, &mut dynamic, &mut time);
+                self.scan(
+                    &self.signals[s].expr,
+                    via,
+                    &mut queue,
+                    &mut dynamic,
+                    &mut time,
+                );
             }
         }
         (dynamic, time)
@@ -1957,7 +2184,9 @@ impl El<'_> {
         dynamic: &mut Option<String>,
         time: &mut bool,
     ) {
-        let through = via.map(|v| format!(" (through signal `{v}`)")).unwrap_or_default();
+        let through = via
+            .map(|v| format!(" (through signal `{v}`)"))
+            .unwrap_or_default();
         e.for_each_leaf(&mut |q| {
             let found = match q {
                 Quantity::Time => {
@@ -1976,7 +2205,9 @@ impl El<'_> {
                         self.elements[b.from].name, self.elements[b.to].name
                     ))
                 }
-                Quantity::Integral(i) => Some(format!("the integral `{}`", self.integrators[*i].name)),
+                Quantity::Integral(i) => {
+                    Some(format!("the integral `{}`", self.integrators[*i].name))
+                }
                 _ => None,
             };
             if let (Some(f), None) = (found, dynamic.as_ref()) {
@@ -2012,7 +2243,10 @@ impl El<'_> {
 
     /// The value of a linear element: constant for non-modulated kinds.
     fn value_check(&mut self, kind: ElementKind, name: &str, g: &GExpr, span: Span) {
-        if matches!(kind, ElementKind::MSe | ElementKind::MSf | ElementKind::MTF | ElementKind::MGY) {
+        if matches!(
+            kind,
+            ElementKind::MSe | ElementKind::MSf | ElementKind::MTF | ElementKind::MGY
+        ) {
             return;
         }
         let (dynamic, time) = self.classify(g);
@@ -2032,7 +2266,10 @@ impl El<'_> {
         let short = name.rsplit('.').next().unwrap_or(name);
         let d = match modulated {
             Some(m) => Diagnostic::error(
-                format!("the value of {} `{name}` reads {reason}: use {m}", kind.keyword()),
+                format!(
+                    "the value of {} `{name}` reads {reason}: use {m}",
+                    kind.keyword()
+                ),
                 span,
                 format!(
                     "{} {} value may use only parameters{}",
@@ -2041,7 +2278,10 @@ impl El<'_> {
                     if time_ok { " and time" } else { "" }
                 ),
             )
-            .with_note(format!("write `{m} {short} = ...;` for a modulated {}", kind.keyword())),
+            .with_note(format!(
+                "write `{m} {short} = ...;` for a modulated {}",
+                kind.keyword()
+            )),
             None => Diagnostic::error(
                 format!("the value of {} `{name}` reads {reason}", kind.keyword()),
                 span,
@@ -2060,11 +2300,23 @@ impl El<'_> {
 
     fn check_ports(&mut self) {
         for s in 0..self.scopes.len() {
-            let ScopeKind::Instance { ports, span, submodel, .. } = &self.scopes[s].kind else { continue };
+            let ScopeKind::Instance {
+                ports,
+                span,
+                submodel,
+                ..
+            } = &self.scopes[s].kind
+            else {
+                continue;
+            };
             let prefix = self.scopes[s].prefix.clone();
             let (ports, span, submodel) = (ports.clone(), *span, submodel.clone());
             for p in ports {
-                let Some(Decl { entity: Entity::Element(e), .. }) = self.scopes[s].names.get(&p.name).cloned() else {
+                let Some(Decl {
+                    entity: Entity::Element(e),
+                    ..
+                }) = self.scopes[s].names.get(&p.name).cloned()
+                else {
                     continue;
                 };
                 let outside = self.elements[e].attached.iter().any(|(b, _)| {
@@ -2075,7 +2327,11 @@ impl El<'_> {
                 if !outside {
                     self.error(
                         Diagnostic::error(
-                            format!("port `{}` of `{}` is not connected", p.name, prefix.trim_end_matches('.')),
+                            format!(
+                                "port `{}` of `{}` is not connected",
+                                p.name,
+                                prefix.trim_end_matches('.')
+                            ),
                             span,
                             format!("no bond to `{}{}`", prefix, p.name),
                         )
@@ -2094,7 +2350,11 @@ impl El<'_> {
         for i in 0..self.params.len() {
             if !self.params[i].used {
                 let p = &self.params[i];
-                let d = Diagnostic::warning(format!("parameter `{}` is never used", p.name), p.span, "unused");
+                let d = Diagnostic::warning(
+                    format!("parameter `{}` is never used", p.name),
+                    p.span,
+                    "unused",
+                );
                 let sp = p.span;
                 self.once(sp, "unused", d);
             }
@@ -2127,7 +2387,10 @@ impl El<'_> {
             let name = match &b.name {
                 Some(n) => n.clone(),
                 None => {
-                    let base = format!("{}->{}", self.elements[b.from].name, self.elements[b.to].name);
+                    let base = format!(
+                        "{}->{}",
+                        self.elements[b.from].name, self.elements[b.to].name
+                    );
                     let mut n = base.clone();
                     let mut k = 2;
                     while names.contains(&n) {
@@ -2234,7 +2497,9 @@ impl El<'_> {
         match topo_order(&deps) {
             Ok(o) => Some(o),
             Err(cycle) => {
-                self.cycle_error("parameter", &cycle, |s, i| (s.params[i].name.clone(), s.params[i].span));
+                self.cycle_error("parameter", &cycle, |s, i| {
+                    (s.params[i].name.clone(), s.params[i].span)
+                });
                 None
             }
         }
@@ -2257,20 +2522,35 @@ impl El<'_> {
         match topo_order(&deps) {
             Ok(o) => Some(o),
             Err(cycle) => {
-                self.cycle_error("signal", &cycle, |s, i| (s.signals[i].name.clone(), s.signals[i].span));
+                self.cycle_error("signal", &cycle, |s, i| {
+                    (s.signals[i].name.clone(), s.signals[i].span)
+                });
                 None
             }
         }
     }
 
-    fn cycle_error(&mut self, what: &str, cycle: &[usize], info: impl Fn(&Self, usize) -> (String, Span)) {
+    fn cycle_error(
+        &mut self,
+        what: &str,
+        cycle: &[usize],
+        info: impl Fn(&Self, usize) -> (String, Span),
+    ) {
         let (first, span) = info(self, cycle[0]);
         let mut names: Vec<String> = cycle.iter().map(|&i| info(self, i).0).collect();
         names.push(first.clone());
         let mut d = if cycle.len() == 1 {
-            Diagnostic::error(format!("{what} `{first}` depends on itself"), span, "refers to itself")
+            Diagnostic::error(
+                format!("{what} `{first}` depends on itself"),
+                span,
+                "refers to itself",
+            )
         } else {
-            Diagnostic::error(format!("{what}s depend on each other in a cycle"), span, format!("`{first}` is in the cycle"))
+            Diagnostic::error(
+                format!("{what}s depend on each other in a cycle"),
+                span,
+                format!("`{first}` is in the cycle"),
+            )
         };
         for &i in &cycle[1..] {
             let (n, s) = info(self, i);
@@ -2301,7 +2581,9 @@ impl El<'_> {
                         Member::Scope(s) => {
                             let prefix = &self.scopes[*s].prefix;
                             elements.extend(
-                                (0..self.elements.len()).filter(|&e| self.elements[e].name.starts_with(prefix.as_str())),
+                                (0..self.elements.len()).filter(|&e| {
+                                    self.elements[e].name.starts_with(prefix.as_str())
+                                }),
                             );
                         }
                     }
@@ -2309,7 +2591,11 @@ impl El<'_> {
             }
             if cyclic {
                 let sp = self.groups[g].span;
-                let d = Diagnostic::error(format!("group `{}` contains itself", self.groups[g].name), sp, "through the groups it lists");
+                let d = Diagnostic::error(
+                    format!("group `{}` contains itself", self.groups[g].name),
+                    sp,
+                    "through the groups it lists",
+                );
                 self.once(sp, "group", d);
             }
             let mut unique = HashSet::new();

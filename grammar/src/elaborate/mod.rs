@@ -61,7 +61,7 @@ pub fn elaborate_source(
     file: FileId,
     consts: &[(String, f64)],
 ) -> (Option<Graph>, Vec<Diagnostic>) {
-    elab::run(sources, file, consts)
+    crate::diagnostic::with_big_stack(file, move || elab::run(sources, file, consts))
 }
 
 /// Reads a text file; a file that is not UTF-8 is an error, not a panic.

@@ -4,7 +4,12 @@
 use crate::diagnostic::{Diagnostic, FileId, Span};
 
 /// Parses CSV text of file `file`. `decl` is the table declaration (for "no rows").
-pub fn parse_csv(file: FileId, text: &str, decl: Span, name: &str) -> Result<(Vec<f64>, Vec<f64>), Vec<Diagnostic>> {
+pub fn parse_csv(
+    file: FileId,
+    text: &str,
+    decl: Span,
+    name: &str,
+) -> Result<(Vec<f64>, Vec<f64>), Vec<Diagnostic>> {
     let mut xs = Vec::new();
     let mut ys = Vec::new();
     let mut diags = Vec::new();

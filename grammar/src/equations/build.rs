@@ -86,6 +86,22 @@ fn bin(op: BinOp, a: IrExpr, b: IrExpr) -> IrExpr {
     Expr::bin(op, a, b)
 }
 
+/// `k * x`, without the product when the modulus is exactly 1.
+fn times(k: IrExpr, x: IrExpr) -> IrExpr {
+    match k {
+        Expr::Num(1.0) => x,
+        k => bin(BinOp::Mul, k, x),
+    }
+}
+
+/// `x / k`, without the quotient when the modulus is exactly 1.
+fn over(x: IrExpr, k: IrExpr) -> IrExpr {
+    match k {
+        Expr::Num(1.0) => x,
+        k => bin(BinOp::Div, x, k),
+    }
+}
+
 fn negate(e: IrExpr) -> IrExpr {
     linear::neg(Some(e)).unwrap()
 }
@@ -390,14 +406,14 @@ impl<'g> Builder<'g> {
                     // Effort in at port 1: e2 = n e1, f1 = n f2.
                     let e1 = self.port_effort(el, 0);
                     let f2 = self.port_flow(el, 1);
-                    self.set_port_effort(el, 1, bin(BinOp::Mul, n.clone(), e1));
-                    self.set_port_flow(el, 0, bin(BinOp::Mul, n, f2));
+                    self.set_port_effort(el, 1, times(n.clone(), e1));
+                    self.set_port_flow(el, 0, times(n, f2));
                 } else {
                     // Effort in at port 2: e1 = e2 / n, f2 = f1 / n.
                     let e2 = self.port_effort(el, 1);
                     let f1 = self.port_flow(el, 0);
-                    self.set_port_effort(el, 0, bin(BinOp::Div, e2, n.clone()));
-                    self.set_port_flow(el, 1, bin(BinOp::Div, f1, n));
+                    self.set_port_effort(el, 0, over(e2, n.clone()));
+                    self.set_port_flow(el, 1, over(f1, n));
                 }
             }
             ElementKind::GY | ElementKind::MGY => {
@@ -406,14 +422,14 @@ impl<'g> Builder<'g> {
                     // Flow in at both ports: e2 = r f1, e1 = r f2.
                     let f1 = self.port_flow(el, 0);
                     let f2 = self.port_flow(el, 1);
-                    self.set_port_effort(el, 1, bin(BinOp::Mul, r.clone(), f1));
-                    self.set_port_effort(el, 0, bin(BinOp::Mul, r, f2));
+                    self.set_port_effort(el, 1, times(r.clone(), f1));
+                    self.set_port_effort(el, 0, times(r, f2));
                 } else {
                     // Effort in at both ports: f1 = e2 / r, f2 = e1 / r.
                     let e1 = self.port_effort(el, 0);
                     let e2 = self.port_effort(el, 1);
-                    self.set_port_flow(el, 0, bin(BinOp::Div, e2, r.clone()));
-                    self.set_port_flow(el, 1, bin(BinOp::Div, e1, r));
+                    self.set_port_flow(el, 0, over(e2, r.clone()));
+                    self.set_port_flow(el, 1, over(e1, r));
                 }
             }
             ElementKind::Zero | ElementKind::One => {
@@ -899,13 +915,6 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
             }
         }
     }
-    for (i, s) in states.iter_mut().enumerate() {
-        if let Some(e) = &s.energy {
-            let hint = format!("{}_energy", info.states[i].name);
-            s.energy = Some(hoist(&mut b, e, &hint));
-        }
-    }
-
     let system = System {
         info,
         params,
@@ -935,6 +944,9 @@ fn hoist(b: &mut Builder, e: &IrExpr, hint: &str) -> IrExpr {
             Expr::Leaf(Leaf::Const(b.intern_constant(e.clone(), &hint)))
         };
     }
+    if let Some(h) = hoist_product(b, e, hint) {
+        return h;
+    }
     match e {
         Expr::Num(_) | Expr::Leaf(_) => e.clone(),
         Expr::Neg(a) => Expr::Neg(Box::new(hoist(b, a, hint))),
@@ -948,6 +960,63 @@ fn hoist(b: &mut Builder, e: &IrExpr, hint: &str) -> IrExpr {
             Box::new(hoist(b, y, hint)),
         ),
     }
+}
+
+/// The factors of a product/quotient chain, each with whether it divides.
+fn factors<'e>(e: &'e IrExpr, divides: bool, out: &mut Vec<(bool, &'e IrExpr)>) {
+    match e {
+        Expr::Bin(BinOp::Mul, x, y) => {
+            factors(x, divides, out);
+            factors(y, divides, out);
+        }
+        Expr::Bin(BinOp::Div, x, y) => {
+            factors(x, divides, out);
+            factors(y, !divides, out);
+        }
+        _ => out.push((divides, e)),
+    }
+}
+
+/// In a product like `s * A * pi / len * U`, the fixed factors (parameters, numbers)
+/// gathered into one constant: `c * s`. `None` when there is nothing to gather.
+fn hoist_product(b: &mut Builder, e: &IrExpr, hint: &str) -> Option<IrExpr> {
+    if !matches!(e, Expr::Bin(BinOp::Mul | BinOp::Div, ..)) {
+        return None;
+    }
+    let mut all = Vec::new();
+    factors(e, false, &mut all);
+    let fixed = |x: &IrExpr| !linear_reads_vars(x);
+    let (fixed_part, rest): (Vec<_>, Vec<_>) = all.into_iter().partition(|(_, x)| fixed(x));
+    let with_params = fixed_part.iter().filter(|(_, x)| parameter_only(x)).count();
+    if fixed_part.len() < 2 || with_params == 0 || rest.is_empty() {
+        return None;
+    }
+    let chain = |items: Vec<(bool, IrExpr)>| -> IrExpr {
+        let mut acc: Option<IrExpr> = None;
+        for (divides, x) in items {
+            acc = Some(match (acc, divides) {
+                (None, false) => x,
+                (None, true) => bin(BinOp::Div, Expr::Num(1.0), x),
+                (Some(a), false) => bin(BinOp::Mul, a, x),
+                (Some(a), true) => bin(BinOp::Div, a, x),
+            });
+        }
+        acc.unwrap_or(Expr::Num(1.0))
+    };
+    let constant = chain(
+        fixed_part
+            .into_iter()
+            .map(|(d, x)| (d, x.clone()))
+            .collect(),
+    );
+    let constant = hoist(b, &constant, hint);
+    let rest: Vec<(bool, IrExpr)> = rest
+        .into_iter()
+        .map(|(d, x)| (d, hoist(b, x, hint)))
+        .collect();
+    let mut items = vec![(false, constant)];
+    items.extend(rest);
+    Some(chain(items))
 }
 
 fn deps_of(e: &IrExpr) -> Vec<VarId> {

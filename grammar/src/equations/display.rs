@@ -133,6 +133,11 @@ impl System {
 
     /// Prints an expression of this system in the modeller's names.
     pub fn format(&self, e: &IrExpr) -> String {
+        self.format_in(e, 0)
+    }
+
+    /// As [`System::format`], parenthesised for an operand of precedence `ctx`.
+    fn format_in(&self, e: &IrExpr, ctx: u8) -> String {
         let leaf = |l: &Leaf| match *l {
             Leaf::Time => "t".to_string(),
             Leaf::Param(i) => self.info.parameters[i].name.clone(),
@@ -141,7 +146,7 @@ impl System {
             Leaf::Var(v) => self.var_label(v),
         };
         let table = |t: usize| self.tables[t].name.clone();
-        format_expr(e, &leaf, &table)
+        fmt(e, &leaf, &table, ctx)
     }
 
     fn format_step(&self, step: &Step, out: &mut String) {
@@ -169,7 +174,7 @@ impl System {
                     let terms: Vec<String> = row
                         .iter()
                         .zip(&names)
-                        .map(|(a, n)| format!("({}) * {n}", self.format(a)))
+                        .map(|(a, n)| format!("{} * {n}", self.format_in(a, 6)))
                         .collect();
                     out.push_str(&format!("    {} = {}\n", terms.join(" + "), self.format(b)));
                 }

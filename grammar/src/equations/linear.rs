@@ -23,12 +23,30 @@ pub fn reads_any(e: &IrExpr, unknowns: &[VarId]) -> bool {
     found
 }
 
+/// The positive form of a syntactically negative expression (`-x`, a negative
+/// number, or a product/quotient whose leading factor is one of those).
+fn negative(e: &IrExpr) -> Option<IrExpr> {
+    match e {
+        Expr::Neg(x) => Some((**x).clone()),
+        Expr::Num(v) if *v < 0.0 => Some(Expr::Num(-v)),
+        Expr::Bin(op @ (BinOp::Mul | BinOp::Div), l, r) => {
+            negative(l).map(|p| Expr::Bin(*op, Box::new(p), r.clone()))
+        }
+        // -a - b = -(a + b)
+        Expr::Bin(BinOp::Sub, l, r) => negative(l).map(|p| Expr::bin(BinOp::Add, p, (**r).clone())),
+        _ => None,
+    }
+}
+
+/// `a + b`, written as a difference when `b` is negative.
 pub fn add(a: Option<IrExpr>, b: Option<IrExpr>) -> Option<IrExpr> {
     match (a, b) {
         (None, x) | (x, None) => x,
-        (Some(Expr::Neg(x)), Some(y)) => Some(Expr::bin(BinOp::Sub, y, *x)),
-        (Some(x), Some(Expr::Neg(y))) => Some(Expr::bin(BinOp::Sub, x, *y)),
-        (Some(x), Some(y)) => Some(Expr::bin(BinOp::Add, x, y)),
+        (Some(x), Some(y)) => Some(match (negative(&x), negative(&y)) {
+            (_, Some(p)) => Expr::bin(BinOp::Sub, x, p),
+            (Some(p), None) => Expr::bin(BinOp::Sub, y, p),
+            (None, None) => Expr::bin(BinOp::Add, x, y),
+        }),
     }
 }
 
@@ -37,29 +55,23 @@ pub fn sub(a: Option<IrExpr>, b: Option<IrExpr>) -> Option<IrExpr> {
     match (a, b) {
         (a, None) => a,
         (None, b) => neg(b),
-        (Some(x), Some(Expr::Neg(y))) => Some(Expr::bin(BinOp::Add, x, *y)),
-        (Some(x), Some(y)) => Some(Expr::bin(BinOp::Sub, x, y)),
+        (Some(x), Some(y)) => Some(match negative(&y) {
+            Some(p) => Expr::bin(BinOp::Add, x, p),
+            None => Expr::bin(BinOp::Sub, x, y),
+        }),
     }
 }
 
-/// `-a`, pushed through a leading negation of a product or quotient.
+/// `-a`, cancelling a negation that is already there.
 pub fn neg(a: Option<IrExpr>) -> Option<IrExpr> {
-    a.map(|x| match x {
-        Expr::Neg(inner) => *inner,
-        Expr::Num(v) => Expr::Num(-v),
-        Expr::Bin(op @ (BinOp::Mul | BinOp::Div), l, r) if matches!(*l, Expr::Neg(_)) => {
-            let Expr::Neg(l) = *l else { unreachable!() };
-            Expr::Bin(op, l, r)
-        }
-        x => Expr::Neg(Box::new(x)),
-    })
+    a.map(|x| negative(&x).unwrap_or_else(|| Expr::Neg(Box::new(x))))
 }
 
 /// `a * k`, keeping a negation outermost so that sums can absorb it.
 pub fn mul(a: Option<IrExpr>, k: &IrExpr) -> Option<IrExpr> {
     a.map(|x| match (x, k) {
         (Expr::Num(1.0), _) => k.clone(),
-        (x, Expr::Num(v)) if *v == 1.0 => x,
+        (x, Expr::Num(1.0)) => x,
         (Expr::Num(-1.0), _) => neg(Some(k.clone())).unwrap(),
         (Expr::Neg(x), _) => Expr::Neg(Box::new(Expr::bin(BinOp::Mul, *x, k.clone()))),
         (x, _) => Expr::bin(BinOp::Mul, x, k.clone()),
@@ -69,7 +81,7 @@ pub fn mul(a: Option<IrExpr>, k: &IrExpr) -> Option<IrExpr> {
 /// `a / k`, keeping a negation outermost.
 pub fn div(a: Option<IrExpr>, k: &IrExpr) -> Option<IrExpr> {
     a.map(|x| match (x, k) {
-        (x, Expr::Num(v)) if *v == 1.0 => x,
+        (x, Expr::Num(1.0)) => x,
         (Expr::Neg(x), _) => Expr::Neg(Box::new(Expr::bin(BinOp::Div, *x, k.clone()))),
         (x, _) => Expr::bin(BinOp::Div, x, k.clone()),
     })

@@ -84,7 +84,10 @@ pub struct Arg {
 #[derive(Clone, Debug, PartialEq)]
 pub enum TableSource {
     /// A CSV file, relative to the file that declares the table.
-    File { path: String, span: Span },
+    File {
+        path: String,
+        span: Span,
+    },
     Inline(Vec<(Expr, Expr)>),
 }
 
@@ -94,7 +97,10 @@ pub enum LawSyntax {
     /// `= expr`
     Linear(Expr),
     /// `: e = expr` or `: f = expr`
-    Equation { output: Ident, expr: Expr },
+    Equation {
+        output: Ident,
+        expr: Expr,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]

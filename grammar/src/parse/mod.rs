@@ -23,8 +23,9 @@ struct BgParser;
 /// Deepest nesting of `(`, `[` and `{` accepted.
 pub const MAX_NESTING: usize = 256;
 /// Deepest expression tree accepted (operator chains count: `1+1+...+1` is a chain of
-/// that many operations).
-pub const MAX_EXPR_DEPTH: usize = 512;
+/// that many operations). Later stages walk expressions recursively; this bound keeps
+/// them far from the stack limit.
+pub const MAX_EXPR_DEPTH: usize = 256;
 
 /// Parses one file. Returns the syntax tree when there was no syntax error, and every
 /// diagnostic found.
@@ -32,11 +33,16 @@ pub fn parse(file: FileId, text: &str) -> (Option<ast::File>, Vec<Diagnostic>) {
     if let Some(diag) = check_nesting(file, text) {
         return (None, vec![diag]);
     }
+    crate::diagnostic::with_big_stack(file, || parse_unchecked(file, text))
+}
+
+fn parse_unchecked(file: FileId, text: &str) -> (Option<ast::File>, Vec<Diagnostic>) {
     match BgParser::parse(Rule::file, text) {
         Ok(mut pairs) => {
             let mut b = Builder {
                 file,
                 diags: Vec::new(),
+                too_deep_reported: false,
             };
             let items = match pairs.next() {
                 Some(p) => b.file(p),
@@ -130,12 +136,9 @@ fn describe(rule: Rule) -> &'static str {
         Rule::point_decl => "`point`",
         Rule::arg_list | Rule::arg => "an argument `name = value`",
         Rule::port_list => "a port name",
-        Rule::or_op
-        | Rule::and_op
-        | Rule::cmp_op
-        | Rule::add_op
-        | Rule::mul_op
-        | Rule::pow_op => "an operator",
+        Rule::or_op | Rule::and_op | Rule::cmp_op | Rule::add_op | Rule::mul_op | Rule::pow_op => {
+            "an operator"
+        }
         Rule::unary_op
         | Rule::expr
         | Rule::or_expr
@@ -192,7 +195,10 @@ fn syntax_error(file: FileId, text: &str, e: &pest::error::Error<Rule>) -> Diagn
                 .take(40)
                 .collect();
             if word.is_empty() {
-                format!("`{}`", text[start..].chars().next().unwrap_or(' ').escape_debug())
+                format!(
+                    "`{}`",
+                    text[start..].chars().next().unwrap_or(' ').escape_debug()
+                )
             } else {
                 format!("`{word}`")
             }
@@ -230,6 +236,8 @@ fn syntax_error(file: FileId, text: &str, e: &pest::error::Error<Rule>) -> Diagn
 struct Builder {
     file: FileId,
     diags: Vec<Diagnostic>,
+    /// One "too deep" error is enough (a huge expression would give thousands).
+    too_deep_reported: bool,
 }
 
 fn is_punct(r: Rule) -> bool {
@@ -568,14 +576,17 @@ impl Builder {
             end: span.start.saturating_add(1).min(span.end),
             ..span
         };
-        self.diags.push(
-            Diagnostic::error(
-                format!("expression nested more than {MAX_EXPR_DEPTH} deep"),
-                span,
-                "too deep",
-            )
-            .with_note("split the expression with `signal`s"),
-        );
+        if !self.too_deep_reported {
+            self.too_deep_reported = true;
+            self.diags.push(
+                Diagnostic::error(
+                    format!("expression nested more than {MAX_EXPR_DEPTH} deep"),
+                    span,
+                    "too deep",
+                )
+                .with_note("split the expression with `signal`s"),
+            );
+        }
         Expr {
             kind: ExprKind::Num(0.0),
             span,
@@ -676,8 +687,10 @@ impl Builder {
             }
             Rule::power => {
                 // Right fold: a ^ b ^ c = a ^ (b ^ c).
-                let operands: Vec<Pair<Rule>> =
-                    p.into_inner().filter(|c| c.as_rule() != Rule::pow_op).collect();
+                let operands: Vec<Pair<Rule>> = p
+                    .into_inner()
+                    .filter(|c| c.as_rule() != Rule::pow_op)
+                    .collect();
                 let mut acc: Option<(Expr, usize)> = None;
                 for o in operands.into_iter().rev() {
                     let is_rhs = o.as_rule() == Rule::pow_rhs;
@@ -777,4 +790,3 @@ impl Builder {
         }
     }
 }
-

@@ -313,3 +313,79 @@ pub fn inverted_law() -> Graph {
     b.bond(v, drag);
     b.g
 }
+
+/// Resistor ladder: current source into node a (`r1` to ground), `r2` from a to node
+/// b (`r3` to ground), `r4` from b to node c (`cap` and `r5` to ground). With the
+/// resistors in resistance form where free, two coupled algebraic loops (through
+/// `r1`-`r2` and through `r2`-`r3`) need a 2x2 linear solve.
+pub fn ladder() -> Graph {
+    let mut b = Builder::new("ladder");
+    let i0 = b.param("I0", 1.0);
+    let r: Vec<X> = (1..=5)
+        .map(|i| b.param(&format!("R{i}"), 10.0 * i as f64))
+        .collect();
+    let c = b.param("C", 0.01);
+    let src = b.lin(Sf, "source", i0);
+    let na = b.junction(Zero, "a");
+    let r1 = b.lin(R, "r1", r[0].clone());
+    let s1 = b.junction(One, "s1");
+    let r2 = b.lin(R, "r2", r[1].clone());
+    let nb = b.junction(Zero, "b");
+    let r3 = b.lin(R, "r3", r[2].clone());
+    let s2 = b.junction(One, "s2");
+    let r4 = b.lin(R, "r4", r[3].clone());
+    let nc = b.junction(Zero, "c");
+    let cap = b.lin(C, "cap", c);
+    let r5 = b.lin(R, "r5", r[4].clone());
+    b.bond(src, na);
+    b.bond(na, r1);
+    b.bond(na, s1);
+    b.bond(s1, r2);
+    b.bond(s1, nb);
+    b.bond(nb, r3);
+    b.bond(nb, s2);
+    b.bond(s2, r4);
+    b.bond(s2, nc);
+    b.bond(nc, cap);
+    b.bond(nc, r5);
+    b.g
+}
+
+/// Wheatstone bridge fed by a current source into node a, which holds a capacitor:
+/// `r1` a-b, `r2` a-c, `r3` b-ground, `r4` c-ground, `r5` b-c. The algebraic loops at
+/// b and at c share no variable, so the coupled loop needs a 2x2 linear solve.
+pub fn bridge() -> Graph {
+    let mut b = Builder::new("bridge");
+    let i0 = b.param("I0", 1.0);
+    let r: Vec<X> = (1..=5)
+        .map(|i| b.param(&format!("R{i}"), 10.0 * i as f64))
+        .collect();
+    let c = b.param("C", 0.01);
+    let src = b.lin(Sf, "source", i0);
+    let na = b.junction(Zero, "a");
+    let cap = b.lin(C, "cap", c);
+    let ab = b.junction(One, "ab");
+    let r1 = b.lin(R, "r1", r[0].clone());
+    let ac = b.junction(One, "ac");
+    let r2 = b.lin(R, "r2", r[1].clone());
+    let nb = b.junction(Zero, "b");
+    let r3 = b.lin(R, "r3", r[2].clone());
+    let nc = b.junction(Zero, "c");
+    let r4 = b.lin(R, "r4", r[3].clone());
+    let bc = b.junction(One, "bc");
+    let r5 = b.lin(R, "r5", r[4].clone());
+    b.bond(src, na);
+    b.bond(na, cap);
+    b.bond(na, ab);
+    b.bond(na, ac);
+    b.bond(ab, r1);
+    b.bond(ab, nb);
+    b.bond(ac, r2);
+    b.bond(ac, nc);
+    b.bond(nb, r3);
+    b.bond(nb, bc);
+    b.bond(bc, r5);
+    b.bond(bc, nc);
+    b.bond(nc, r4);
+    b.g
+}

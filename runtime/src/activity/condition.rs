@@ -172,7 +172,8 @@ impl Value {
             }
             _ => {
                 let r = format!("{name}.r");
-                // e2 = r f1, e1 = r f2: a flow in becomes an effort out and back.
+                // e2 = r f1, e1 = r f2 on either port: an imposed flow f gives the
+                // effort r f on the other port, an imposed effort e the flow e / r.
                 match self.quantity {
                     Quantity::Flow => {
                         self.num.push(r);

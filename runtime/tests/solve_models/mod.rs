@@ -457,6 +457,46 @@ pub fn saturating(m: f64, fmax: f64, q0: f64, g: f64) -> TestModel {
     }
 }
 
+/// A mass resting on a one-sided contact spring, `e = max(0, q / C) * (q > 0)`, under
+/// `m g` (parameters `m, C, g`): at `q = 0` the law has a kink and a zero derivative; at
+/// rest `q = m g C`.
+pub fn contact(m: f64, c: f64, g: f64) -> TestModel {
+    TestModel {
+        info: info(Spec {
+            name: "contact",
+            states: &[
+                ("mass.p", StateKind::Momentum, Some(2)),
+                ("tyre.q", StateKind::Displacement, Some(3)),
+            ],
+            parameters: &[("m", m), ("C", c), ("g", g)],
+            elements: &[
+                ("weight", ElementKind::Se),
+                ("j", ElementKind::One),
+                ("mass", ElementKind::I),
+                ("tyre", ElementKind::C),
+            ],
+            bonds: &[("weight->j", 0, 1), ("j->mass", 1, 2), ("j->tyre", 1, 3)],
+        }),
+        eval: |_t, x, k, dx, e, f| {
+            let v = x[0] / k[0];
+            let es = if x[1] > 0.0 { x[1] / k[1] } else { 0.0 };
+            let w = k[0] * k[2];
+            e[0] = w;
+            e[1] = w - es;
+            e[2] = es;
+            f[..3].fill(v);
+            dx[0] = w - es;
+            dx[1] = v;
+        },
+        jac: |_t, x, k, j| {
+            let d = if x[1] > 0.0 { -1.0 / k[1] } else { 0.0 };
+            j.copy_from_slice(&[0.0, d, 1.0 / k[0], 0.0]);
+        },
+        init: |_k, x0| x0.fill(0.0),
+        energy: no_energy,
+    }
+}
+
 /// Checks a model's hand-written Jacobian against central differences at `x`.
 pub fn check_jacobian(model: &dyn Model, k: &[f64], t: f64, x: &[f64]) {
     let n = x.len();
