@@ -10,7 +10,11 @@
 //! - the exact Jacobian agrees with central differences of `derivatives` to 1e-6
 //!   (relative to the row's largest entry);
 //! - for random graphs (all I and C linear), `d/dt sum E = P_sources - P_R`, which is
-//!   `0` for a graph without sources or resistors.
+//!   `0` for a graph without sources or resistors; fresh random graphs (proptest) go
+//!   through the interpreter with the same checks;
+//! - whole runs of the runtime's solver give the same trajectory and bond activity;
+//! - the generated `models/msd.bg` agrees with the hand-written reference model;
+//! - `bgc build` produces a simulator whose CSV equals `bgc simulate --interpret`'s.
 
 use bgc_codegen_example::{random_graph, registry::ENTRIES, Entry, Source};
 use bgc_lang::interpret::Interpreter;
@@ -207,9 +211,9 @@ fn check_finite_differences(
     }
 }
 
-/// `d/dt sum E` along the trajectory, and the power from sources minus the power into
-/// resistors, at one point.
-fn power_balance(model: &dyn Model, t: f64, x: &[f64], k: &[f64]) -> (f64, f64, f64) {
+/// `d/dt sum E` along the trajectory, the power from sources minus the power into
+/// resistors, the largest bond power and the rounding error of the first, at one point.
+fn power_balance(model: &dyn Model, t: f64, x: &[f64], k: &[f64]) -> (f64, f64, f64, f64) {
     let info = model.info();
     let (n, nb) = (info.states.len(), info.bonds.len());
     let (mut dx, mut e, mut f) = (vec![0.0; n], vec![0.0; nb], vec![0.0; nb]);
@@ -224,6 +228,9 @@ fn power_balance(model: &dyn Model, t: f64, x: &[f64], k: &[f64]) -> (f64, f64, 
     model.stored_energy(&xp, k, &mut ep);
     model.stored_energy(&xm, k, &mut em);
     let de: f64 = ep.iter().zip(&em).map(|(a, b)| (a - b) / (2.0 * h)).sum();
+    // The difference quotient's own rounding: a few ulp of the energies over 2h.
+    let roundoff: f64 =
+        ep.iter().chain(&em).map(|v| v.abs()).sum::<f64>() * 4.0 * f64::EPSILON / (2.0 * h);
     let (mut sources, mut dissipated, mut scale) = (0.0, 0.0, 0.0f64);
     for (b, bond) in info.bonds.iter().enumerate() {
         let p = e[b] * f[b];
@@ -243,7 +250,7 @@ fn power_balance(model: &dyn Model, t: f64, x: &[f64], k: &[f64]) -> (f64, f64, 
             dissipated -= p;
         }
     }
-    (de, sources - dissipated, scale)
+    (de, sources - dissipated, scale, roundoff)
 }
 
 fn check_power_balance(label: &str, model: &dyn Model, spec: &random_graph::Spec, seed: u64) {
@@ -257,15 +264,16 @@ fn check_power_balance(label: &str, model: &dyn Model, spec: &random_graph::Spec
         model.initial_state(&k, &mut x0);
         let x = random_state(&mut rng, &x0);
         let t = rng.range(0.0, 10.0);
-        let (de, net, scale) = power_balance(model, t, &x, &k);
+        let (de, net, scale, roundoff) = power_balance(model, t, &x, &k);
+        let tol = 1e-9 * scale + roundoff;
         assert!(
-            (de - net).abs() <= 1e-9 * scale.max(1e-12),
+            (de - net).abs() <= tol,
             "{label}: d/dt E = {de} but sources - dissipation = {net} (bond power scale {scale})\n{}",
             spec.source
         );
         if !spec.lossy && !spec.sourced {
             assert!(
-                de.abs() <= 1e-9 * scale.max(1e-12),
+                de.abs() <= tol,
                 "{label}: conservative graph gains energy {de}"
             );
         }
@@ -354,7 +362,11 @@ fn hand_written_msd_sample_matches_closed_form() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     /// Fresh random graphs through the interpreter alone: the power balance, and the
     /// Jacobian against central differences.
@@ -504,4 +516,43 @@ fn built_simulator_writes_what_the_interpreter_writes() {
     );
     assert_eq!(String::from_utf8(cached.stdout).unwrap(), a);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Whole runs: the runtime's BDF solver (which uses the Jacobian) integrates the
+/// generated model and the interpreter to the same trajectory and the same bond
+/// activity, for every model of the registry.
+#[test]
+fn generated_and_interpreted_runs_agree() {
+    use bgc_runtime::solve::{simulate, Output, SolveOptions};
+    let options = SolveOptions {
+        t_end: 0.2,
+        output: Output::Grid(0.02),
+        ..SolveOptions::default()
+    };
+    let mut runs = 0;
+    for entry in ENTRIES {
+        let Ok(generated) = entry.model else { continue };
+        if generated.info().states.is_empty() {
+            continue;
+        }
+        let interp = interpreter_for(entry);
+        let k = generated.prepare(&[]);
+        let a = simulate(generated, &k, &options).expect("the run starts");
+        let b = simulate(&interp, &k, &options).expect("the run starts");
+        let m = entry.module;
+        assert_eq!(a.times, b.times, "{m}: output times");
+        assert_eq!(a.failure, b.failure, "{m}: failure");
+        for (i, (xa, xb)) in a.states.iter().zip(&b.states).enumerate() {
+            assert_all_close(&format!("states at sample {i}"), m, xa, xb, 1e-9);
+        }
+        for (ya, yb) in a.outputs.iter().zip(&b.outputs) {
+            assert_all_close("outputs", m, ya, yb, 1e-9);
+        }
+        let (ma, mb) = (&a.measurement, &b.measurement);
+        assert_all_close("activity", m, &ma.activity, &mb.activity, 1e-9);
+        assert_all_close("work", m, &ma.work, &mb.work, 1e-9);
+        assert_eq!(a.stats.steps, b.stats.steps, "{m}: accepted steps");
+        runs += 1;
+    }
+    assert!(runs >= 20, "only {runs} models were run");
 }

@@ -342,8 +342,8 @@ fn runtime_equilibrium_matches_the_hand_written_one() {
 fn options(t_end: f64, initial: Initial) -> SolveOptions {
     SolveOptions {
         method: Method::Tsit45,
-        rtol: 1e-10,
-        atol: 1e-10,
+        rtol: 1e-11,
+        atol: 1e-11,
         t_end,
         output: Output::Grid(0.01),
         initial,
@@ -408,6 +408,62 @@ fn bgc_energy(model: &Interpreter, k: &[f64], sim: &Simulation) -> (f64, f64, f6
     (sources - stored - dissipated, drive, stored, dissipated)
 }
 
+/// Physical ports with the same meaning: (reference elements, bgc elements); the work
+/// through each group must agree.
+const PORT_MAP: &[(&[&str], &[&str])] = &[
+    (&["drive"], &["rear.tyre.drive"]),
+    (&["gravity.x"], &["gravity_x"]),
+    (&["gravity.heave"], &["frame_gravity"]),
+    (&["gravity.cab"], &["cab.gravity"]),
+    (&["gravity.payload"], &["payload.gravity"]),
+    (&["gravity.front_axle"], &["front.gravity"]),
+    (&["gravity.rear_axle"], &["rear.gravity"]),
+    (&["drag"], &["cab.drag"]),
+    (&["front.slip"], &["front.tyre.slip"]),
+    (&["rear.slip"], &["rear.tyre.slip"]),
+    (&["front.rolling"], &["front.tyre.rolling"]),
+    (&["rear.rolling"], &["rear.tyre.rolling"]),
+    (&["cab.mount.damper"], &["cab.mount.damper"]),
+    (&["payload.damper"], &["payload.mount.damper"]),
+    (&["front.suspension.damper"], &["front.susp.damper"]),
+    (&["rear.suspension.damper"], &["rear.susp.damper"]),
+    (
+        &["front.tyre.spring", "front.tyre.damper"],
+        &["front.tyre.tyre"],
+    ),
+    (
+        &["rear.tyre.spring", "rear.tyre.damper"],
+        &["rear.tyre.tyre"],
+    ),
+    (&["cab.mount.spring"], &["cab.mount.spring"]),
+    (&["payload.spring"], &["payload.mount.spring"]),
+    (&["front.suspension.spring"], &["front.susp.spring"]),
+    (&["rear.suspension.spring"], &["rear.susp.spring"]),
+    (&["body.mass_x"], &["body_x"]),
+    (&["frame.heave_mass"], &["frame.heave_mass"]),
+    (&["frame.pitch_inertia"], &["frame.pitch_inertia"]),
+    (&["front.wheel.inertia"], &["front.tyre.wheel"]),
+    (&["rear.wheel.inertia"], &["rear.tyre.wheel"]),
+];
+
+/// The work through the bonds of the named (one-port) elements.
+fn work_of(model: &dyn Model, sim: &Simulation, elements: &[&str]) -> f64 {
+    let info = model.info();
+    elements
+        .iter()
+        .map(|name| {
+            let e = info
+                .element_index(name)
+                .unwrap_or_else(|| panic!("{} has no element `{name}`", info.name));
+            info.elements[e]
+                .bonds
+                .iter()
+                .map(|&b| sim.measurement.work[b])
+                .sum::<f64>()
+        })
+        .sum()
+}
+
 fn value(model: &dyn Model, sim: &Simulation, output: &str, t: f64) -> f64 {
     let i = sim
         .times
@@ -453,6 +509,15 @@ fn sixty_second_run_agrees_with_the_hand_written_truck() {
             sim_b.stats
         );
         assert!(worst.0 < 1e-6, "states differ by {:.3e}", worst.0);
+        // The energy through every physical port agrees.
+        let drive = work_of(&p.reference, &sim_r, &["drive"]);
+        for (r, b) in PORT_MAP {
+            let (wr, wb) = (work_of(&p.reference, &sim_r, r), work_of(&p.bgc, &sim_b, b));
+            assert!(
+                (wr - wb).abs() < 1e-7 * drive,
+                "work through {r:?}: reference {wr} J, bgc {b:?} {wb} J"
+            );
+        }
         let (residual, drive, stored, dissipated) = bgc_energy(&p.bgc, &kb, &sim_b);
         println!(
             "  bgc energy: drive {drive:.6e} J, stored {stored:.6e} J, dissipated \
@@ -499,4 +564,38 @@ fn flat_road_physics_of_the_bgc_truck() {
         residual.abs() < 1e-6 * drive,
         "energy residual {residual} of {drive}"
     );
+}
+
+/// The extreme corners of the thesis's sweeps are outside what the small-slope tyre
+/// model means, but a run there must finish or stop with a message, never hang or
+/// panic.
+#[test]
+fn extreme_sweep_corners_finish() {
+    let bgc = bgc_truck(2);
+    let info = bgc.info().clone();
+    for (a, lambda) in [(0.4, 1.0), (0.4, 20.0), (0.001, 1.0)] {
+        let mut o = vec![None; info.parameters.len()];
+        o[info.parameter_index("A").unwrap()] = Some(a);
+        o[info.parameter_index("lambda").unwrap()] = Some(lambda);
+        let k = bgc.prepare(&o);
+        let opts = SolveOptions {
+            method: Method::Bdf,
+            rtol: 1e-6,
+            atol: 1e-8,
+            t_end: 60.0,
+            output: Output::Grid(0.01),
+            initial: Initial::Equilibrium,
+            ..SolveOptions::default()
+        };
+        let sim = simulate(&bgc, &k, &opts).unwrap_or_else(|e| panic!("{e}"));
+        match &sim.failure {
+            None => assert!((sim.times.last().unwrap() - 60.0).abs() < 1e-9),
+            Some(f) => assert!(!f.message.is_empty() && f.time < 60.0),
+        }
+        let v = sim.outputs.last().unwrap()[info.output_index("v_x").unwrap()];
+        println!(
+            "A = {a}, lambda = {lambda}: {:?}, v_end {v:.3} m/s, {:?}",
+            sim.failure, sim.stats
+        );
+    }
 }

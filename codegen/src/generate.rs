@@ -69,11 +69,12 @@ pub fn struct_name(model: &str) -> String {
     out
 }
 
-/// A Rust identifier for a name of the model: `frame.mode[2].p` -> `frame_mode_2_p`.
+/// A Rust identifier for a name of the model: `frame.mode[2].p` -> `frame_mode_2_p`
+/// (runs of separators become one `_`; uniqueness is the caller's job).
 pub fn sanitize(name: &str) -> String {
     let mut out = String::new();
     for c in name.chars() {
-        if c.is_ascii_alphanumeric() || c == '_' {
+        if c.is_ascii_alphanumeric() {
             out.push(c);
         } else if c == ']' {
             continue;
@@ -332,8 +333,13 @@ impl Scope {
                 self.bin(*op, a, b)
             }
             Expr::Call(f, args) => {
+                // A literal mode number is structural: it becomes a `usize` argument.
+                let literal_mode = match args.first() {
+                    Some(Expr::Num(v)) => Some(*v),
+                    _ => None,
+                };
                 let args: Vec<Code> = args.iter().map(|a| self.expr(a, tables)).collect();
-                self.call(*f, args)
+                self.call(*f, args, literal_mode)
             }
             Expr::If(c, a, b) => {
                 let c = self.cond(c, tables);
@@ -464,7 +470,7 @@ impl Scope {
         }
     }
 
-    fn call(&self, f: Func, args: Vec<Code>) -> Code {
+    fn call(&self, f: Func, args: Vec<Code>, literal_mode: Option<f64>) -> Code {
         if args.len() != f.arity() {
             return Code::new(quote!(f64::NAN), Prec::Atom, Ty::F64);
         }
@@ -490,13 +496,7 @@ impl Scope {
                     (args[1].clone(), args[2].clone())
                 };
                 let (s, l) = (s.ts, l.ts);
-                match args[0]
-                    .ts
-                    .to_string()
-                    .parse::<f64>()
-                    .ok()
-                    .and_then(mode_number)
-                {
+                match literal_mode.and_then(mode_number) {
                     Some(n) => {
                         let n = Literal::usize_unsuffixed(n);
                         Code::new(

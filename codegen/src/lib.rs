@@ -28,7 +28,7 @@ pub mod samples;
 
 pub use generate::{generate, sanitize, struct_name};
 
-use bgc_lang::diagnostic::{Diagnostic, Sources};
+use bgc_lang::diagnostic::{has_errors, render_diagnostics, Sources};
 use bgc_lang::equations::System;
 use std::path::{Path, PathBuf};
 
@@ -40,60 +40,34 @@ macro_rules! include_model {
     };
 }
 
-/// One diagnostic as `path:line:column: severity: message`, with its labels and notes.
-pub fn render_diagnostic(sources: &Sources, d: &Diagnostic) -> String {
-    let place = |span: &bgc_lang::diagnostic::Span| {
-        let i = span.file.0 as usize;
-        match sources.files.get(i) {
-            Some(f) => {
-                let (line, col) = sources.line_column(span.file, span.start);
-                format!("{}:{line}:{col}", f.path.display())
-            }
-            None => "<unknown>".to_string(),
-        }
-    };
-    let sev = if d.is_error() { "error" } else { "warning" };
-    let mut s = format!(
-        "{}: {sev}: {} ({})",
-        place(&d.primary.span),
-        d.message,
-        d.primary.message
-    );
-    for l in &d.secondary {
-        s.push_str(&format!("\n  {}: {}", place(&l.span), l.message));
-    }
-    for n in &d.notes {
-        s.push_str(&format!("\n  note: {n}"));
-    }
-    s
+/// The causal equations of a `.bg` file, with `consts` overriding its `const`s.
+/// `Err` holds every error (and warning) found, rendered with file, line, column and
+/// a source excerpt.
+pub fn compile_file(path: &Path, consts: &[(String, f64)]) -> Result<System, String> {
+    compile_file_with_warnings(path, consts).map(|(s, _)| s)
 }
 
-/// The causal equations of a `.bg` file, with `consts` overriding its `const`s.
-/// `Err` holds every error (and warning) found, rendered with file, line and column.
-pub fn compile_file(path: &Path, consts: &[(String, f64)]) -> Result<System, String> {
+/// [`compile_file`], also returning the rendered warnings of a model that compiled
+/// (empty when there are none).
+pub fn compile_file_with_warnings(
+    path: &Path,
+    consts: &[(String, f64)],
+) -> Result<(System, String), String> {
     let mut sources = Sources::default();
     let (graph, mut diags) = bgc_lang::elaborate::elaborate_file(&mut sources, path, consts);
     let system = match graph {
-        Some(g) => {
+        Some(g) if !has_errors(&diags) => {
             let (system, more) = bgc_lang::equations::derive(&g);
             diags.extend(more);
             system
         }
-        None => None,
+        _ => None,
     };
-    let has_errors = bgc_lang::diagnostic::has_errors(&diags);
+    let rendered = render_diagnostics(&sources, &diags);
     match system {
-        Some(s) if !has_errors => Ok(s),
-        _ => {
-            let mut text: Vec<String> = diags
-                .iter()
-                .map(|d| render_diagnostic(&sources, d))
-                .collect();
-            if text.is_empty() {
-                text.push(format!("{}: no model produced", path.display()));
-            }
-            Err(text.join("\n"))
-        }
+        Some(s) if !has_errors(&diags) => Ok((s, rendered)),
+        _ if rendered.trim().is_empty() => Err(format!("{}: no model produced", path.display())),
+        _ => Err(rendered.trim_end().to_string()),
     }
 }
 

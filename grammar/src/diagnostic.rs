@@ -157,6 +157,10 @@ pub fn render_diagnostics(sources: &Sources, diags: &[Diagnostic]) -> String {
     }
     let clamp = |s: Span| -> Option<(usize, std::ops::Range<usize>)> {
         let text = &sources.files.get(s.file.0 as usize)?.text;
+        if text.is_empty() {
+            // Nothing to show (an unreadable file): the message says it all.
+            return None;
+        }
         let start = floor_char_boundary(text, (s.start as usize).min(text.len()));
         let end = floor_char_boundary(text, (s.end as usize).min(text.len())).max(start);
         Some((s.file.0 as usize, start..end))
@@ -198,35 +202,41 @@ const BIG_STACK: usize = 256 << 20;
 
 /// Runs `f` on a thread with a large stack, so that input nested up to the parser's
 /// limits cannot overflow the caller's (possibly small) stack. A panic in `f` becomes
-/// an "internal error" diagnostic instead of unwinding into the caller.
+/// an "internal error" diagnostic instead of unwinding into the caller. If no such
+/// thread can be started (a system without overcommit), a smaller stack is tried,
+/// then the current thread.
 pub fn with_big_stack<T: Send>(
     file: FileId,
     f: impl FnOnce() -> (Option<T>, Vec<Diagnostic>) + Send,
 ) -> (Option<T>, Vec<Diagnostic>) {
-    std::thread::scope(|s| {
-        match std::thread::Builder::new()
-            .name("bgc-front-end".into())
-            .stack_size(BIG_STACK)
-            .spawn_scoped(s, f)
-        {
-            Ok(h) => h.join().unwrap_or_else(|_| {
-                (
-                    None,
-                    vec![Diagnostic::error(
-                        "internal error in the compiler (please report this with the model)",
-                        Span::new(file, 0, 0),
-                        "while compiling this file",
-                    )],
-                )
-            }),
-            Err(e) => (
-                None,
-                vec![Diagnostic::error(
-                    format!("cannot start the compiler thread: {e}"),
-                    Span::new(file, 0, 0),
-                    "while compiling this file",
-                )],
-            ),
+    let internal = || {
+        (
+            None,
+            vec![Diagnostic::error(
+                "internal error in the compiler (please report this with the model)",
+                Span::new(file, 0, 0),
+                "while compiling this file",
+            )],
+        )
+    };
+    let cell = std::sync::Mutex::new(Some(f));
+    let take = || cell.lock().ok().and_then(|mut g| g.take());
+    for size in [BIG_STACK, BIG_STACK / 8] {
+        let started = std::thread::scope(|s| {
+            std::thread::Builder::new()
+                .name("bgc-front-end".into())
+                .stack_size(size)
+                .spawn_scoped(s, || take().map(|f| f()))
+                .map(|h| h.join())
+        });
+        match started {
+            Ok(Ok(Some(r))) => return r,
+            Ok(_) => return internal(),
+            Err(_) => continue,
         }
-    })
+    }
+    match take() {
+        Some(f) => f(),
+        None => internal(),
+    }
 }

@@ -202,3 +202,25 @@ fn two_flows_on_a_zero_junction_conflict() {
     assert_eq!(d[0].primary.span, b.g.elements[s2].span);
     insta::assert_snapshot!("two_flows_on_a_node", plain_text(&d));
 }
+
+#[test]
+fn sources_on_both_sides_of_a_transformer() {
+    // Se -> TF -> Se: the TF passes the first effort through, so the second source
+    // would have to take it.
+    use bgc_lang::elaborate::ElementKind::*;
+    use equations_support::{Builder, X};
+    let mut b = Builder::new("se_tf_se");
+    let s1 = b.lin(Se, "push", X::num(1.0));
+    let tf = b.lin(TF, "gear", X::num(2.0));
+    let s2 = b.lin(Se, "brake", X::num(3.0));
+    b.bond(s1, tf);
+    b.bond(tf, s2);
+    let (c, d) = assign(&b.g);
+    assert!(!c.is_valid());
+    assert_eq!(d.len(), 1, "{}", plain_text(&d));
+    assert!(d[0]
+        .message
+        .contains("Se `brake` is forced against its causality"));
+    assert!(d[0].notes[0].contains("TF `gear`"));
+    insta::assert_snapshot!("se_tf_se", plain_text(&d));
+}

@@ -14,7 +14,9 @@ use equations_support::*;
 fn valid(relative: &str) -> System {
     let (s, text, _, diags) = derive_file(relative);
     assert!(diags.is_empty(), "{relative}:\n{text}");
-    s.unwrap_or_else(|| panic!("{relative}: no system"))
+    let s = s.unwrap_or_else(|| panic!("{relative}: no system"));
+    check_ir(&s);
+    s
 }
 
 /// Same states and parameters by name, and the same derivatives at random points.

@@ -14,7 +14,9 @@ use equations_support::*;
 fn system(g: &bgc_lang::elaborate::Graph) -> System {
     let (s, d) = derive(g);
     assert!(d.is_empty(), "{}", bgc_lang::causality::plain_text(&d));
-    s.expect("a system")
+    let s = s.expect("a system");
+    check_ir(&s);
+    s
 }
 
 /// Junction and 2-port power structure at random parameters in `params`.
@@ -298,6 +300,18 @@ fn modulated_by_is_transitive() {
     let outer = b.signal("outer", inner * fm);
     let damper = b.lin(R, "damper", outer + 1.0);
     b.bond(v, damper);
+    // A law that names its own bond is not modulated by it.
+    let drag = b.law(
+        R,
+        "drag",
+        bgc_lang::elaborate::PortVariable::Effort,
+        X::num(0.0),
+    );
+    let drag_bond = b.bond(v, drag);
+    b.g.elements[drag].law = bgc_lang::elaborate::Law::Equation {
+        output: bgc_lang::elaborate::PortVariable::Effort,
+        expr: (X::q(bgc_lang::elaborate::Quantity::Flow(drag_bond)) * 0.3).0,
+    };
     let s = system(&b.g);
     let d = s.info.element_index("damper").unwrap();
     let q = state(&s, "spring.q");
@@ -306,12 +320,13 @@ fn modulated_by_is_transitive() {
         vec![SignalSource::State(q), SignalSource::Bond(1)]
     );
     assert!(s.info.elements[mass].modulated_by.is_empty());
-    // Hand check: dp = 1 - (1 + (2q + t) * p/m) * p/m - q / 0.1.
+    assert!(s.info.elements[drag].modulated_by.is_empty());
+    // Hand check: dp = 1 - (1 + (2q + t) * p/m) * p/m - 0.3 p/m - q / 0.1.
     let pi = state(&s, "mass.p");
     check_against(&s, &[(0.5, 2.0)], 30, &|t, x, k| {
         let vel = x[pi] / k[0];
         let mut d = vec![0.0; 2];
-        d[pi] = 1.0 - (1.0 + (2.0 * x[q] + t) * vel) * vel - x[q] / 0.1;
+        d[pi] = 1.0 - (1.0 + (2.0 * x[q] + t) * vel) * vel - 0.3 * vel - x[q] / 0.1;
         d[q] = vel;
         d
     });
@@ -418,4 +433,12 @@ fn coupled_loops_are_solved_together() {
     });
     check_power(&s, &ranges);
     insta::assert_snapshot!("bridge", s.display());
+}
+
+#[test]
+fn an_empty_model_derives_an_empty_system() {
+    let b = Builder::new("empty");
+    let s = system(&b.g);
+    assert!(s.steps.is_empty() && s.states.is_empty());
+    assert_eq!(s.display(), "model empty\nequations:\n");
 }

@@ -207,6 +207,11 @@ proptest! {
         run(&format!("model m {{ {text} }}"), LIMIT);
     }
 
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 20000, failure_persistence: None, ..ProptestConfig::default() })]
+
     #[test]
     fn mutated_models(which in any::<prop::sample::Index>(), muts in prop::collection::vec(mutation(), 1..6)) {
         let c = corpus();

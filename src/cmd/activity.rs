@@ -34,8 +34,11 @@ pub fn run(args: Args) -> ExitCode {
     if !args.interpret {
         return super::build::run_compiled(&args.file, &consts, "activity");
     }
-    match bgc_codegen::compile_file(&args.file, &consts) {
-        Ok(system) => bgc_runtime::cli::run_activity(&Interpreter::new(system), &args.activity),
+    match bgc_codegen::compile_file_with_warnings(&args.file, &consts) {
+        Ok((system, warnings)) => {
+            eprint!("{warnings}");
+            bgc_runtime::cli::run_activity(&Interpreter::new(system), &args.activity)
+        }
         Err(e) => {
             eprintln!("{e}");
             ExitCode::from(1)

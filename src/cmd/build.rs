@@ -104,7 +104,10 @@ pub fn simulator(
     crate_dir: Option<&Path>,
     always: bool,
 ) -> Result<PathBuf, String> {
-    let system = bgc_codegen::compile_file(file, consts)?;
+    let (system, warnings) = bgc_codegen::compile_file_with_warnings(file, consts)?;
+    if !warnings.is_empty() {
+        eprint!("{warnings}");
+    }
     let code = bgc_codegen::generate(&system);
     let runtime = match std::env::var_os("BGC_RUNTIME_PATH") {
         Some(p) if !p.is_empty() => PathBuf::from(p),
@@ -199,9 +202,16 @@ pub fn simulator(
 /// The command-line words after the subcommand, without the ones bgc itself consumes
 /// (the model file, `--interpret`, `--const`), to hand to a compiled simulator.
 pub fn forwarded_args(file: &Path) -> Vec<std::ffi::OsString> {
+    forward(std::env::args_os().skip(2), file)
+}
+
+fn forward(
+    words: impl Iterator<Item = std::ffi::OsString>,
+    file: &Path,
+) -> Vec<std::ffi::OsString> {
     let mut out = Vec::new();
     let mut file_seen = false;
-    let mut words = std::env::args_os().skip(2);
+    let mut words = words;
     while let Some(w) = words.next() {
         let s = w.to_string_lossy();
         if s == "--interpret" {
@@ -246,5 +256,48 @@ pub fn run_compiled(file: &Path, consts: &[(String, f64)], subcommand: &str) -> 
             eprintln!("error: cannot run `{}`: {e}", bin.display());
             ExitCode::from(1)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn forwards_everything_but_what_bgc_consumes() {
+        let words = [
+            "--set",
+            "k=2",
+            "m.bg",
+            "--const",
+            "n=1",
+            "--interpret",
+            "--const=x=2",
+            "-o",
+            "out.csv",
+        ];
+        let out = forward(words.iter().map(|w| w.into()), Path::new("m.bg"));
+        assert_eq!(out, ["--set", "k=2", "-o", "out.csv"]);
+    }
+
+    #[test]
+    fn consts_parse_or_say_why_not() {
+        assert_eq!(
+            parse_consts(&["n_flex=0".into()]).unwrap(),
+            [("n_flex".to_string(), 0.0)]
+        );
+        assert!(parse_consts(&["n_flex".into()])
+            .unwrap_err()
+            .contains("NAME=VALUE"));
+        assert!(parse_consts(&["n=x".into()])
+            .unwrap_err()
+            .contains("not a number"));
+    }
+
+    #[test]
+    fn content_hash_is_fnv1a() {
+        // Reference values of 64-bit FNV-1a.
+        assert_eq!(content_hash(""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(content_hash("a"), 0xaf63_dc4c_8601_ec8c);
     }
 }

@@ -15,6 +15,9 @@ pub struct Args {
     /// Override a `const` of the model (compile-time number), e.g. `--const n_flex=0`.
     #[arg(long = "const", value_name = "NAME=VALUE", value_parser = parse_const)]
     pub consts: Vec<(String, f64)>,
+    /// Also print the elaborated flat graph (parameters, elements, bonds, signals, ...).
+    #[arg(long)]
+    pub dump: bool,
 }
 
 /// `NAME=VALUE` with a numeric value.
@@ -33,6 +36,10 @@ pub fn parse_const(s: &str) -> Result<(String, f64), String> {
     Ok((name.to_string(), v))
 }
 
+fn count(n: usize, what: &str) -> String {
+    format!("{n} {what}{}", if n == 1 { "" } else { "s" })
+}
+
 pub fn run(args: Args) -> ExitCode {
     let mut sources = Sources::default();
     let (graph, diags) = elaborate_file(&mut sources, &args.file, &args.consts);
@@ -41,6 +48,9 @@ pub fn run(args: Args) -> ExitCode {
     }
     match graph {
         Some(g) if !has_errors(&diags) => {
+            if args.dump {
+                print!("{}", bgc_lang::elaborate::dump(&g));
+            }
             let states =
                 g.elements.iter().filter(|e| e.kind.is_storage()).count() + g.integrators.len();
             let junctions = g
@@ -50,16 +60,19 @@ pub fn run(args: Args) -> ExitCode {
                 .count();
             let warnings = diags.len();
             println!(
-                "{}: model `{}` is valid: {} elements ({} junctions), {} bonds, {} states, {} parameters{}",
+                "{}: model `{}` is valid: {}, {}, {}, {}{}",
                 args.file.display(),
                 g.name,
-                g.elements.len(),
-                junctions,
-                g.bonds.len(),
-                states,
-                g.params.len(),
+                count(g.elements.len(), "element")
+                    + &format!(" ({})", count(junctions, "junction")),
+                count(g.bonds.len(), "bond"),
+                count(states, "state"),
+                count(g.params.len(), "parameter"),
                 if warnings > 0 {
-                    format!(", {warnings} warning{}", if warnings == 1 { "" } else { "s" })
+                    format!(
+                        ", {warnings} warning{}",
+                        if warnings == 1 { "" } else { "s" }
+                    )
                 } else {
                     String::new()
                 }

@@ -36,8 +36,11 @@ pub fn run(args: Args) -> ExitCode {
     if !args.interpret {
         return super::build::run_compiled(&args.file, &consts, "simulate");
     }
-    match bgc_codegen::compile_file(&args.file, &consts) {
-        Ok(system) => bgc_runtime::cli::run_simulate(&Interpreter::new(system), &args.sim),
+    match bgc_codegen::compile_file_with_warnings(&args.file, &consts) {
+        Ok((system, warnings)) => {
+            eprint!("{warnings}");
+            bgc_runtime::cli::run_simulate(&Interpreter::new(system), &args.sim)
+        }
         Err(e) => {
             eprintln!("{e}");
             ExitCode::from(1)

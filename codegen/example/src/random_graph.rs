@@ -64,7 +64,7 @@ fn bond(rng: &mut Rng, out: &mut String, a: &str, b: &str) {
 
 /// The random bond graph of `seed`.
 pub fn graph(seed: u64) -> Spec {
-    let mut rng = Rng(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5DEE_CE66_D);
+    let mut rng = Rng(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x0005_DEEC_E66D);
     let lossy = !rng.chance(1.0 / 3.0);
     let sourced = !rng.chance(1.0 / 3.0);
     let n = 1 + rng.below(5);
@@ -88,7 +88,7 @@ pub fn graph(seed: u64) -> Spec {
         let (p, c) = (format!("j{parent}"), format!("j{i}"));
         match link {
             0 => bond(&mut rng, &mut bonds, &p, &c),
-            1 | 2 | 3 => {
+            1..=3 => {
                 let tp = format!("tp{i}");
                 let modulus = rng.value(0.3, 3.0);
                 match link {

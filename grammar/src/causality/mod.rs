@@ -319,10 +319,10 @@ fn check(g: &Graph, c: &Causality, cause: &[Option<ElementId>]) -> Vec<Diagnosti
             bond.name,
             describe(g, setter)
         );
+        // The cause is one of the bond's two elements: the one whose constraint or
+        // preference decided the stroke.
         if let Some(k) = cause[b] {
-            if k != setter && k != c.flow_setter(g, b) {
-                s.push_str(&format!(" (imposed through {})", describe(g, k)));
-            } else if k != setter {
+            if k != setter {
                 s.push_str(&format!(" (decided by {})", describe(g, k)));
             }
         }
@@ -508,15 +508,13 @@ fn check(g: &Graph, c: &Causality, cause: &[Option<ElementId>]) -> Vec<Diagnosti
                              it, which the source cannot",
                             describe(g, by)
                         ));
-                    } else if let Some(k) = cause[b] {
-                        if k != el && k != by {
-                            d = d.with_note(format!(
-                                "the {own} was imposed through {}; there the source \
-                                 competes with another element that fixes the {own} \
-                                 (the source would have to take the {foreign}'s role)",
-                                describe(g, k)
-                            ));
-                        }
+                    } else {
+                        d = d.with_note(format!(
+                            "{} imposes the {own} on this bond (by its own causality or \
+                             what reaches it through the graph), which leaves the source \
+                             only the {foreign}",
+                            describe(g, by)
+                        ));
                     }
                     out.push(d);
                 }

@@ -600,8 +600,9 @@ impl El<'_> {
     }
 
     fn declare_const(&mut self, c: &ast::ConstDecl, scope: ScopeId) {
+        // Consts of a file or of the model itself, not of loop bodies or submodels.
         let overridable = matches!(
-            self.scopes[self.scopes[scope].declare_into].kind,
+            self.scopes[scope].kind,
             ScopeKind::Global | ScopeKind::Model
         );
         let value = match self
@@ -1186,6 +1187,15 @@ impl El<'_> {
         if let Some(s) = did_you_mean(name, candidates.iter().map(String::as_str)) {
             d = d.with_note(s);
         }
+        if self
+            .outputs
+            .iter()
+            .any(|o| o.name.rsplit('.').next() == Some(name))
+        {
+            d = d.with_note(format!(
+                "`{name}` is an output; outputs cannot be read, declare a `signal` and output it"
+            ));
+        }
         self.once(span, "unknown", d);
     }
 
@@ -1362,11 +1372,24 @@ impl El<'_> {
     ) -> Option<(ElementId, Option<u32>)> {
         let (ent, used) = self.walk(path, scope, true)?;
         let Entity::Element(el) = ent else {
-            self.error(Diagnostic::error(
+            let mut d = Diagnostic::error(
                 format!("a bond must join elements, but this is {}", ent.what()),
                 path.span,
                 "not an element",
-            ));
+            );
+            if let Entity::Scope(s) = ent {
+                let owner = self.scopes[s].prefix.clone();
+                if let ScopeKind::Instance { ports, .. } = &self.scopes[s].kind {
+                    let ports: Vec<String> = ports
+                        .iter()
+                        .map(|p| format!("`{owner}{}`", p.name))
+                        .collect();
+                    d = d.with_note(format!("bond to one of its ports: {}", ports.join(", ")));
+                } else {
+                    d = d.with_note(format!("bond to one of its junctions, e.g. `{owner}heave`"));
+                }
+            }
+            self.error(d);
             return None;
         };
         match path.segments.get(used..).unwrap_or(&[]) {
@@ -1609,18 +1632,16 @@ impl El<'_> {
         for i in 0..self.elements.len() {
             self.resolve_law(i);
         }
-        let outputs = std::mem::take(&mut self.outputs);
         let mut resolved_outputs = Vec::new();
-        for o in &outputs {
-            let mut ctx = self.ctx(Place::Signal, &o.name);
-            let e = self.resolve(&o.src.0, o.src.1, &mut ctx);
-            resolved_outputs.push(Output {
-                name: o.name.clone(),
-                expr: e,
-                span: o.span,
-            });
+        for i in 0..self.outputs.len() {
+            let (name, (expr, scope), span) = {
+                let o = &self.outputs[i];
+                (o.name.clone(), o.src.clone(), o.span)
+            };
+            let mut ctx = self.ctx(Place::Signal, &name);
+            let expr = self.resolve(&expr, scope, &mut ctx);
+            resolved_outputs.push(Output { name, expr, span });
         }
-        self.outputs = outputs;
         self.resolved_outputs = resolved_outputs;
         let inits = std::mem::take(&mut self.inits);
         for init in &inits {
@@ -1712,15 +1733,15 @@ impl El<'_> {
     }
 
     fn resolve_law(&mut self, i: ElementId) {
-        let LawSrc::Ast(law, sc) =
-            std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None))
-        else {
-            if let LawSrc::Built(l) =
-                std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None))
-            {
+        // A built law (beam expansion) is moved over as it is (taking `src` out once,
+        // so the law is not lost to a second replace).
+        let (law, sc) = match std::mem::replace(&mut self.elements[i].src, LawSrc::Built(Law::None))
+        {
+            LawSrc::Ast(law, sc) => (law, sc),
+            LawSrc::Built(l) => {
                 self.elements[i].law = l;
+                return;
             }
-            return;
         };
         let kind = self.elements[i].kind;
         let name = self.elements[i].name.clone();
@@ -2348,7 +2369,8 @@ impl El<'_> {
     fn assemble(&mut self, name: &str) -> Option<Graph> {
         // Unused parameters (one warning per declaration).
         for i in 0..self.params.len() {
-            if !self.params[i].used {
+            // `t_end` is read by the simulator (the default end time), not by the graph.
+            if !self.params[i].used && self.params[i].name != "t_end" {
                 let p = &self.params[i];
                 let d = Diagnostic::warning(
                     format!("parameter `{}` is never used", p.name),

@@ -5,7 +5,7 @@
 use super::ir::*;
 use super::linear;
 use crate::causality::{self, Causality, StorageCausality};
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Diagnostic, FileId, Span};
 use crate::elaborate::{ElementId, ElementKind, GExpr, Graph, Law, PortVariable, Quantity};
 use crate::expr::{BinOp, Expr};
 use bgc_runtime::{
@@ -63,6 +63,17 @@ fn parameter_only(e: &IrExpr) -> bool {
         _ => fixed = false,
     });
     fixed && any
+}
+
+/// A span to attach a whole-model message to (the first declaration there is).
+fn any_span(g: &Graph) -> Span {
+    g.elements
+        .first()
+        .map(|e| e.span)
+        .or(g.params.first().map(|p| p.span))
+        .or(g.signals.first().map(|s| s.span))
+        .or(g.outputs.first().map(|o| o.span))
+        .unwrap_or(Span::new(FileId(0), 0, 0))
 }
 
 fn origin_of(g: &Graph, el: ElementId) -> Origin {
@@ -152,7 +163,7 @@ impl<'g> Builder<'g> {
                     "internal error: `{}` computed twice (second time by {})",
                     self.vars[v].name, origin.what
                 ),
-                origin.span.unwrap_or(self.g.elements[0].span),
+                origin.span.unwrap_or_else(|| any_span(self.g)),
                 "here",
             ));
             return;
@@ -258,10 +269,8 @@ impl<'g> Builder<'g> {
             }
         });
         for what in bad {
-            let span = ctx.map_or(self.g.elements.first().map(|e| e.span), |el| {
-                Some(self.g.elements[el].span)
-            });
-            if let Some(span) = span {
+            let span = ctx.map_or_else(|| any_span(self.g), |el| self.g.elements[el].span);
+            {
                 self.diags.push(Diagnostic::error(
                     format!("cannot read {what} here"),
                     span,
@@ -317,6 +326,19 @@ impl<'g> Builder<'g> {
         let g = self.g;
         let e = &g.elements[el];
         let c = self.c;
+        let ports = if e.kind.is_two_port() { 2 } else { 1 };
+        if !e.kind.is_junction() && e.bonds.len() != ports {
+            self.diags.push(Diagnostic::error(
+                format!(
+                    "{} has {} bond(s); it needs {ports}",
+                    causality::describe(g, el),
+                    e.bonds.len()
+                ),
+                e.span,
+                "connect it",
+            ));
+            return;
+        }
         if !e.kind.is_junction() && e.law == Law::None {
             self.diags.push(Diagnostic::error(
                 format!("{} has no law", causality::describe(g, el)),
@@ -539,9 +561,11 @@ pub fn eval_fixed(e: &IrExpr, params: &[f64], consts: &[f64], tables: &[TableDat
     }
 }
 
-/// The states and bonds a law reads, through signals transitively.
-fn modulating_sources(b: &Builder, law: &Law) -> Vec<SignalSource> {
+/// The states and bonds element `el`'s law reads, through signals transitively; its
+/// own bonds and state (what any law reads) are not modulation.
+fn modulating_sources(b: &Builder, el: ElementId) -> Vec<SignalSource> {
     let g = b.g;
+    let law = &g.elements[el].law;
     let mut out: Vec<SignalSource> = Vec::new();
     let mut seen_signals = HashSet::new();
     let mut stack: Vec<&GExpr> = match law {
@@ -563,7 +587,12 @@ fn modulating_sources(b: &Builder, law: &Law) -> Vec<SignalSource> {
                 Quantity::Integral(i) => Some(SignalSource::State(b.n_storage + i)),
                 _ => None,
             };
-            if let Some(s) = s {
+            let own = match s {
+                Some(SignalSource::Bond(bd)) => g.elements[el].bonds.contains(&bd),
+                Some(SignalSource::State(st)) => b.state_of[el] == Some(st),
+                None => true,
+            };
+            if let (Some(s), false) = (s, own) {
                 if !out.contains(&s) {
                     out.push(s);
                 }
@@ -792,7 +821,7 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
                     "the initial value of `{}` must depend on parameters only",
                     s.origin.what
                 ),
-                s.origin.span.unwrap_or(g.elements[0].span),
+                s.origin.span.unwrap_or_else(|| any_span(g)),
                 "initial value set here",
             ));
         }
@@ -822,11 +851,12 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
     let elements: Vec<ElementInfo> = g
         .elements
         .iter()
-        .map(|e| ElementInfo {
+        .enumerate()
+        .map(|(el, e)| ElementInfo {
             name: e.name.clone(),
             kind: e.kind,
             bonds: e.bonds.clone(),
-            modulated_by: modulating_sources(&b, &e.law),
+            modulated_by: modulating_sources(&b, el),
         })
         .collect();
     let info = ModelInfo {
@@ -870,7 +900,7 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
             };
             let span = match b.vars[v].kind {
                 VarKind::Effort(bd) | VarKind::Flow(bd) => g.bonds[bd].span,
-                _ => g.elements.first().map_or(g.bonds[0].span, |e| e.span),
+                _ => any_span(g),
             };
             b.diags.push(Diagnostic::error(
                 format!("no equation computes `{}` of {what}", b.vars[v].name),
@@ -1019,6 +1049,14 @@ fn hoist_product(b: &mut Builder, e: &IrExpr, hint: &str) -> Option<IrExpr> {
     Some(chain(items))
 }
 
+/// Number of nodes of an expression tree.
+fn expr_size(e: &IrExpr) -> usize {
+    let mut n = 0;
+    e.for_each_leaf(&mut |_| n += 1);
+    // Leaves dominate; inner nodes are at most as many as leaves plus unary chains.
+    2 * n + 1
+}
+
 fn deps_of(e: &IrExpr) -> Vec<VarId> {
     let mut d = Vec::new();
     e.for_each_leaf(&mut |l| {
@@ -1147,7 +1185,7 @@ fn solve_loop(
         .copied()
         .filter(|v| !tears.contains(v))
         .collect();
-    let rest_order: Vec<VarId> = components(&rest, &|v| {
+    let mut rest_order: Vec<VarId> = components(&rest, &|v| {
         deps[v]
             .iter()
             .copied()
@@ -1169,6 +1207,14 @@ fn solve_loop(
     for &v in &rest_order {
         let e = substitute(&b.defs[v].as_ref().unwrap().expr, &subst);
         subst.insert(v, e);
+    }
+    // Substitution copies shared sub-expressions; when that grows too far, solve for
+    // every variable of the loop instead (a larger but sparse-looking dense block).
+    const MAX_SUBSTITUTED: usize = 2000;
+    if subst.values().any(|e| expr_size(e) > MAX_SUBSTITUTED) {
+        tears = comp.to_vec();
+        rest_order.clear();
+        subst.clear();
     }
     let mut matrix = Vec::new();
     let mut rhs = Vec::new();
@@ -1276,7 +1322,7 @@ fn nonlinear_loop(
     let span = b.defs[start]
         .as_ref()
         .and_then(|d| d.origin.span)
-        .unwrap_or(b.g.elements[0].span);
+        .unwrap_or_else(|| any_span(b.g));
     let what = b.defs[start]
         .as_ref()
         .map_or(String::new(), |d| d.origin.what.clone());

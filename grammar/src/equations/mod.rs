@@ -13,9 +13,14 @@
 //!   into an I, C, R and into port 1 of a 2-port; out of a source and out of port 2).
 //!   When a bond points the other way, the element's port effort is the bond's effort
 //!   negated and its flow is the bond's flow, so power bookkeeping stays right.
-//! - Algebraic loops (cycles among the assignments) are torn; when the tear equations
-//!   are linear in the tear variables they become one `Step::Linear` (or a symbolic
-//!   1x1 solve), otherwise the loop is an error naming its cycle in order.
+//! - Algebraic loops (cycles among the assignments) are torn: the fewest variables
+//!   found greedily (the most-read one of every remaining cycle) become the unknowns,
+//!   the rest of the loop is substituted into their equations, and when those are
+//!   linear in the unknowns they become one `Step::Linear` (a 1x1 one is solved
+//!   symbolically), followed by the rest of the loop in order. A loop that is not
+//!   linear is an error naming one cycle of it, variable by variable, in order. (When
+//!   substitution would build very large expressions, every variable of the loop is
+//!   an unknown instead.)
 //! - States: storage elements in element order (`mass.p`, `spring.q`), then the
 //!   integrators. Linear I and C have closed-form energy `p^2 / (2 I)`, `q^2 / (2 C)`.
 //! - Parameter-only sub-expressions of the steps and energies are constants
@@ -45,7 +50,11 @@ pub fn derive(graph: &Graph) -> (Option<System>, Vec<Diagnostic>) {
     (system, diagnostics)
 }
 
-/// Equations for a given (valid) causality.
+/// Equations for a given causality; an invalid one gives its diagnostics and no
+/// system.
 pub fn derive_with(graph: &Graph, causality: &Causality) -> (Option<System>, Vec<Diagnostic>) {
+    if !causality.is_valid() {
+        return (None, causality::assign(graph).1);
+    }
     build::build(graph, causality)
 }

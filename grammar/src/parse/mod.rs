@@ -51,8 +51,69 @@ fn parse_unchecked(file: FileId, text: &str) -> (Option<ast::File>, Vec<Diagnost
             let ok = b.diags.iter().all(|d| !d.is_error());
             (ok.then_some(ast::File { items }), b.diags)
         }
-        Err(e) => (None, vec![syntax_error(file, text, &e)]),
+        Err(e) => (None, recover(file, text, e)),
     }
+}
+
+/// Input larger than this gets only its first syntax error (recovery re-parses).
+const RECOVERY_MAX_LEN: usize = 1 << 20;
+/// Most syntax errors reported for one file.
+const RECOVERY_MAX_ERRORS: usize = 20;
+
+/// After a syntax error, blanks the statement that failed (keeping line breaks, so
+/// positions stay) and parses again, to report the later syntax errors of the file
+/// too. Stops when the file parses, the error does not move forward, or at the
+/// limits above.
+fn recover(file: FileId, text: &str, first: pest::error::Error<Rule>) -> Vec<Diagnostic> {
+    let mut diags = vec![syntax_error(file, text, &first)];
+    if text.len() > RECOVERY_MAX_LEN {
+        return diags;
+    }
+    let mut buf: Vec<u8> = text.as_bytes().to_vec();
+    let mut err = first;
+    let mut last = None;
+    while diags.len() < RECOVERY_MAX_ERRORS {
+        let pos = match err.location {
+            pest::error::InputLocation::Pos(p) => p,
+            pest::error::InputLocation::Span((p, _)) => p,
+        };
+        if pos >= buf.len() || last.is_some_and(|l| pos <= l) {
+            break;
+        }
+        last = Some(pos);
+        // From the start of the failing statement to its `;` (or before the `}` that
+        // closes its block).
+        let start = buf[..pos]
+            .iter()
+            .rposition(|c| matches!(c, b';' | b'{' | b'}'))
+            .map_or(0, |i| i + 1);
+        let end = match buf[pos..].iter().position(|c| matches!(c, b';' | b'}')) {
+            Some(i) if buf[pos + i] == b';' => pos + i + 1,
+            // An unfinished statement before a `}`: drop the statement, keep the `}`.
+            Some(0) if buf[start..pos].iter().any(|c| !c.is_ascii_whitespace()) => pos,
+            Some(0) => pos + 1,
+            Some(i) => pos + i,
+            None => buf.len(),
+        };
+        for c in &mut buf[start..end] {
+            if *c != b'\n' {
+                *c = b' ';
+            }
+        }
+        // Blanking whole bytes of ASCII keeps UTF-8 valid only if no multi-byte
+        // character was cut: a non-ASCII byte becomes a space, as does the rest of it.
+        let Ok(again) = std::str::from_utf8(&buf) else {
+            break;
+        };
+        match BgParser::parse(Rule::file, again) {
+            Ok(_) => break,
+            Err(e) => {
+                diags.push(syntax_error(file, text, &e));
+                err = e;
+            }
+        }
+    }
+    diags
 }
 
 /// Refuses input whose brackets nest too deep for a recursive-descent parser.
@@ -221,11 +282,26 @@ fn syntax_error(file: FileId, text: &str, e: &pest::error::Error<Rule>) -> Diagn
                 1 => wanted[0].to_string(),
                 n => format!("{} or {}", wanted[..n - 1].join(", "), wanted[n - 1]),
             };
-            Diagnostic::error(
+            let mut d = Diagnostic::error(
                 format!("syntax error: expected {expected}, found {found}"),
                 span,
                 format!("expected {expected}"),
-            )
+            );
+            // A missing `;` is found at the next statement; show where it belongs.
+            if wanted.contains(&"`;`") {
+                let before = text[..start].trim_end();
+                if before.len() < start
+                    && !before.is_empty()
+                    && text[before.len()..start].contains('\n')
+                {
+                    let c = before.chars().next_back().map_or(1, char::len_utf8);
+                    d = d.with_label(
+                        Span::new(file, before.len() - c, before.len()),
+                        "perhaps a `;` is missing after this",
+                    );
+                }
+            }
+            d
         }
         ErrorVariant::CustomError { message } => {
             Diagnostic::error(format!("syntax error: {message}"), span, "here")

@@ -4,7 +4,7 @@
 //! The state is the momenta of every body, the extensions of every spring, the tyre
 //! compressions, the modal coordinates, the pitch angle and the hub positions (see
 //! [`Truck::info`] for the names and [`idx`] for the layout). One generic evaluator
-//! ([`Truck::eval`]) computes the derivatives over any [`Scalar`], so the exact
+//! (`Truck::eval`) computes the derivatives over any [`Scalar`], so the exact
 //! Jacobian comes from the same code with [`Dual`] numbers.
 //!
 //! Guarantees:
@@ -16,7 +16,22 @@
 //! - The bond list names the physical power ports (sources, storage, dissipators) so
 //!   that at every instant `sum(source power) = sum(storage power) + sum(dissipated
 //!   power)` exactly (up to rounding): the equations are power-conserving.
-//! - No evaluation allocates; nothing panics for finite inputs.
+//! - Derivatives, outputs, the Jacobian and energies allocate nothing; nothing panics
+//!   for finite inputs.
+//!
+//! The equations (body axes of `E`; `w` pitch rate; axle `a` under frame point `P_a`;
+//! tensions `T = k e + c de/dt` of extensions upper minus lower):
+//! - point velocities `v_P = v_heave + x_P w + sum_n Y_n(L/2 + x_P) qdot_n`; point
+//!   forces on the beam `F_G = T_mount - T_susp,f`, `F_F = -T_susp,r`, `F_Ld = T_load`;
+//! - hub arm `d_a = h_a + e_susp,a`, hub velocity `(v_x + w d_a, v_axle,a)`, rotated by
+//!   `R(theta - theta_k)` into `(v_t, v_n)`; tyre `dd/dt = -v_n`, `F_z = max(0, k_t d +
+//!   c_t dd/dt)` while `d > 0`; tangential force `F_slip - F_roll`; body-axis hub force
+//!   `R^T (F_t, F_z)`;
+//! - `M_x dv_x/dt = sum F_hx - M_x g sin(theta) - F_aero + w sum_i m_i v_i`;
+//!   `m_i dv_i/dt = (forces on i) - m_i g cos(theta) - m_i w v_x` for heave, cab,
+//!   payload, axles; `J dw/dt = sum_P x_P F_P + sum_a d_a F_hx,a`;
+//!   `m_n qddot_n = sum_P Y_n(s_P) F_P - k_n q_n - c_n qdot_n`;
+//!   `J_w domega/dt = T_drive - r F_slip`; `dtheta/dt = w`, `dX_a/dt = v_t cos(theta_k)`.
 
 pub mod integrate;
 
@@ -89,6 +104,8 @@ pub const PARAMETERS: &[(&str, f64, &str)] = &[
     ("A", 0.05, "m"),
     ("lambda", 10.0, "m"),
     ("X_0", 5.0, "m"),
+    // The run's length (no part of the equations; the runtime's default end time).
+    ("t_end", 60.0, "s"),
 ];
 
 /// Indices of the parameters in `k` (the order of [`PARAMETERS`]).
@@ -140,8 +157,9 @@ pub mod par {
     pub const A: usize = 43;
     pub const lambda: usize = 44;
     pub const X_0: usize = 45;
+    pub const t_end: usize = 46;
     /// Number of parameters.
-    pub const COUNT: usize = 46;
+    pub const COUNT: usize = 47;
 }
 
 /// Derived constants in `k` after the parameters.

@@ -1,6 +1,6 @@
-//! Derivative evaluations per second: generated code, the interpreter and hand-written
-//! Rust of the same model, measured in one run and reported as ratios to the
-//! hand-written one (see `BENCHMARKS.md`).
+//! Derivative and Jacobian evaluations per second: generated code, the interpreter and
+//! hand-written Rust of the same model, measured in one run and reported as ratios to
+//! the hand-written one (see `BENCHMARKS.md`).
 //!
 //! `cargo run --release -p bgc-codegen-example --bin bench [-- SECONDS_PER_SAMPLE]`
 //!
@@ -19,6 +19,13 @@ struct Case {
     name: &'static str,
     file: &'static str,
     hand: Box<dyn Model>,
+}
+
+/// What is timed.
+#[derive(Clone, Copy, PartialEq)]
+enum What {
+    Derivatives,
+    Jacobian,
 }
 
 fn repo() -> PathBuf {
@@ -48,19 +55,19 @@ fn point(model: &dyn Model) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// Evaluations per second over about `seconds`.
-fn rate(model: &dyn Model, x: &[f64], k: &[f64], seconds: f64) -> f64 {
-    let mut dx = vec![0.0; x.len()];
+fn rate(model: &dyn Model, what: What, x: &[f64], k: &[f64], seconds: f64) -> f64 {
+    let n = x.len();
+    let mut out = vec![0.0; if what == What::Jacobian { n * n } else { n }];
     let mut iters = 16u64;
     loop {
         let start = Instant::now();
         for i in 0..iters {
-            model.derivatives(
-                black_box(i as f64 * 1e-9),
-                black_box(x),
-                black_box(k),
-                &mut dx,
-            );
-            black_box(&mut dx);
+            let (t, x, k) = (black_box(i as f64 * 1e-9), black_box(x), black_box(k));
+            match what {
+                What::Derivatives => model.derivatives(t, x, k, &mut out),
+                What::Jacobian => model.jacobian(t, x, k, &mut out),
+            }
+            black_box(&mut out);
         }
         let dt = start.elapsed().as_secs_f64();
         if dt >= seconds {
@@ -96,10 +103,7 @@ fn main() {
             hand: Box::new(bgc_reference_models::truck::Truck::with_modes(2)),
         },
     ];
-    println!(
-        "| model | states | hand-written [evals/s] | generated [evals/s] | generated / hand | interpreter [evals/s] | interpreter / hand |"
-    );
-    println!("|---|---|---|---|---|---|---|");
+    let mut rows: [Vec<String>; 2] = [Vec::new(), Vec::new()];
     for case in cases {
         let Some(gen) = generated(case.file) else {
             eprintln!(
@@ -117,22 +121,34 @@ fn main() {
         };
         let models: [&dyn Model; 3] = [case.hand.as_ref(), gen, &interp];
         let points: Vec<(Vec<f64>, Vec<f64>)> = models.iter().map(|m| point(*m)).collect();
-        let mut best = [0.0f64; 3];
-        for _ in 0..5 {
-            for (i, m) in models.iter().enumerate() {
-                let (x, k) = &points[i];
-                best[i] = best[i].max(rate(*m, x, k, seconds));
+        for what in [What::Derivatives, What::Jacobian] {
+            let mut best = [0.0f64; 3];
+            for _ in 0..5 {
+                for (i, m) in models.iter().enumerate() {
+                    let (x, k) = &points[i];
+                    best[i] = best[i].max(rate(*m, what, x, k, seconds));
+                }
             }
+            rows[what as usize].push(format!(
+                "| {} | {} | {:.3e} | {:.3e} | {:.2} | {:.3e} | {:.3} |",
+                case.name,
+                gen.info().states.len(),
+                best[0],
+                best[1],
+                best[1] / best[0],
+                best[2],
+                best[2] / best[0]
+            ));
         }
+    }
+    for (title, rows) in ["Derivatives", "Jacobian"].iter().zip(rows) {
+        println!("\n{title} [evaluations per second]\n");
         println!(
-            "| {} | {} | {:.3e} | {:.3e} | {:.2} | {:.3e} | {:.3} |",
-            case.name,
-            gen.info().states.len(),
-            best[0],
-            best[1],
-            best[1] / best[0],
-            best[2],
-            best[2] / best[0]
+            "| model | states | hand-written | generated | generated / hand | interpreter | interpreter / hand |"
         );
+        println!("|---|---|---|---|---|---|---|");
+        for r in rows {
+            println!("{r}");
+        }
     }
 }
