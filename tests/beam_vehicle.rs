@@ -163,11 +163,16 @@ fn bond_efforts_and_flows_agree_at_the_same_state() {
     let (bi, ri) = (bgc.info(), reference.info());
     let smap = state_map(ri, bi);
     let bmap = bond_map(ri, bi);
+    // Run-time overrides of beam parameters too: the TF moduli (mode shapes at the
+    // points), modal springs and dampers and s_E = L / 2 must follow without recompiling.
     let set = [
         ("m_L", 37.0),
         ("omega", 8.5),
         ("zeta_flex", 0.02),
         ("s_L", 3.1),
+        ("L", 5.6),
+        ("EI", 9.0e5),
+        ("rhoA", 240.0),
     ];
     let kb = bgc.prepare(&overrides(bi, &set));
     let kr = reference.prepare(&overrides(ri, &set));

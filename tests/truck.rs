@@ -525,6 +525,17 @@ fn sixty_second_run_agrees_with_the_hand_written_truck() {
             value(&p.bgc, &sim_b, "v_x", 60.0)
         );
         assert!(residual.abs() < 1e-6 * drive);
+        // On the rough default road the open-loop drive ends slower than on the flat
+        // (dampers and one-sided tyres take their share); pitch stays a few degrees.
+        let v60 = value(&p.bgc, &sim_b, "v_x", 60.0);
+        assert!(v60 > 15.0 && v60 < 27.0, "v(60) = {v60}");
+        let pitch = p.bgc.info().output_index("pitch").unwrap();
+        let theta_max = sim_b
+            .outputs
+            .iter()
+            .map(|y| y[pitch].abs())
+            .fold(0.0, f64::max);
+        assert!(theta_max < 0.1, "max pitch {theta_max}");
     }
 }
 

@@ -211,12 +211,6 @@ impl Code {
     }
 }
 
-/// An `if` condition: a `bool` expression, or a value tested against zero.
-enum Cond {
-    Bool(TokenStream),
-    Value(Code),
-}
-
 /// How leaves are spelled in one function.
 struct Scope {
     time: Option<Ident>,
@@ -315,10 +309,21 @@ impl Scope {
                 let ts = a.at(Prec::Unary);
                 Code::new(quote!(-#ts), Prec::Unary, a.ty)
             }
-            Expr::Not(a) => {
-                let a = self.expr(a, tables);
-                let v = value_of(&a);
-                truth(a.ty, quote!(#v == 0.0))
+            Expr::Not(_)
+            | Expr::Bin(
+                BinOp::Lt
+                | BinOp::Le
+                | BinOp::Gt
+                | BinOp::Ge
+                | BinOp::Eq
+                | BinOp::Ne
+                | BinOp::And
+                | BinOp::Or,
+                _,
+                _,
+            ) => {
+                let (p, ty, _) = self.predicate(e, tables);
+                truth(ty, p)
             }
             Expr::Bin(op, a, b) => {
                 let a = self.expr(a, tables);
@@ -342,20 +347,13 @@ impl Scope {
                 self.call(*f, args, literal_mode)
             }
             Expr::If(c, a, b) => {
-                let c = self.cond(c, tables);
+                let (cv, _, _) = self.predicate(c, tables);
                 let (a, b) = (self.expr(a, tables), self.expr(b, tables));
                 let ty = join_ty(a.ty, b.ty);
                 let (a, b) = if ty == Ty::T {
                     (a.as_t(), b.as_t())
                 } else {
                     (a, b)
-                };
-                let cv = match c {
-                    Cond::Bool(b) => b,
-                    Cond::Value(c) => {
-                        let v = value_of(&c);
-                        quote!(#v != 0.0)
-                    }
                 };
                 let (a, b) = (&a.ts, &b.ts);
                 Code::new(quote!(if #cv { #a } else { #b }), Prec::If, ty)
@@ -375,9 +373,11 @@ impl Scope {
         }
     }
 
-    /// An `if` condition: a comparison becomes the `bool` itself instead of `1`/`0`
-    /// tested against zero (the same branch either way).
-    fn cond(&self, e: &IrExpr, tables: &[(Ident, Ident)]) -> Cond {
+    /// The `bool` form of a condition: comparisons, `&&`, `||` and `!` directly (no
+    /// `1`/`0` round trip), anything else as `value != 0`. The same truth values as
+    /// the interpreter's 1/0 arithmetic. Also returns whether it reads a `T`, and
+    /// whether it is an `||` (which needs parentheses inside an `&&`).
+    fn predicate(&self, e: &IrExpr, tables: &[(Ident, Ident)]) -> (TokenStream, Ty, bool) {
         match e {
             Expr::Bin(
                 op @ (BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne),
@@ -386,16 +386,37 @@ impl Scope {
             ) => {
                 let (a, b) = (self.expr(a, tables), self.expr(b, tables));
                 let (l, r) = (value_of(&a), value_of(&b));
-                Cond::Bool(match op {
+                let ts = match op {
                     BinOp::Lt => quote!(#l < #r),
                     BinOp::Le => quote!(#l <= #r),
                     BinOp::Gt => quote!(#l > #r),
                     BinOp::Ge => quote!(#l >= #r),
                     BinOp::Eq => quote!(#l == #r),
                     _ => quote!(#l != #r),
-                })
+                };
+                (ts, join_ty(a.ty, b.ty), false)
             }
-            _ => Cond::Value(self.expr(e, tables)),
+            Expr::Bin(op @ (BinOp::And | BinOp::Or), a, b) => {
+                let (la, ta, oa) = self.predicate(a, tables);
+                let (lb, tb, ob) = self.predicate(b, tables);
+                let ty = join_ty(ta, tb);
+                if *op == BinOp::Or {
+                    (quote!(#la || #lb), ty, true)
+                } else {
+                    let la = if oa { quote!((#la)) } else { la };
+                    let lb = if ob { quote!((#lb)) } else { lb };
+                    (quote!(#la && #lb), ty, false)
+                }
+            }
+            Expr::Not(a) => {
+                let (la, ta, _) = self.predicate(a, tables);
+                (quote!(!(#la)), ta, false)
+            }
+            _ => {
+                let c = self.expr(e, tables);
+                let v = value_of(&c);
+                (quote!(#v != 0.0), c.ty, false)
+            }
         }
     }
 
@@ -446,6 +467,8 @@ impl Scope {
                 let (a, b) = (a.ts, b.ts);
                 Code::new(quote!(Scalar::powf(#a, #b)), Prec::Atom, ty)
             }
+            // `expr` lowers comparisons and logic through `predicate`; this is the same
+            // lowering from generated operands.
             BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => {
                 let (l, r) = (value_of(&a), value_of(&b));
                 let cond = match op {

@@ -334,3 +334,141 @@ fn error_messages_name_the_problem() {
             .contains("did you mean `mass`?")
     );
 }
+
+/// Evaluates a constant expression (numbers and operators only).
+fn eval(e: &bgc_lang::elaborate::GExpr) -> f64 {
+    use bgc_lang::expr::BinOp::*;
+    let b = |c: bool| if c { 1.0 } else { 0.0 };
+    match e {
+        Expr::Num(v) => *v,
+        Expr::Neg(a) => -eval(a),
+        Expr::Not(a) => b(eval(a) == 0.0),
+        Expr::Bin(op, x, y) => {
+            let (x, y) = (eval(x), eval(y));
+            match op {
+                Add => x + y,
+                Sub => x - y,
+                Mul => x * y,
+                Div => x / y,
+                Pow => x.powf(y),
+                Lt => b(x < y),
+                Le => b(x <= y),
+                Gt => b(x > y),
+                Ge => b(x >= y),
+                Eq => b(x == y),
+                Ne => b(x != y),
+                And => b(x != 0.0 && y != 0.0),
+                Or => b(x != 0.0 || y != 0.0),
+            }
+        }
+        Expr::If(c, x, y) => {
+            if eval(c) != 0.0 {
+                eval(x)
+            } else {
+                eval(y)
+            }
+        }
+        Expr::Call(Func::Max, a) => eval(&a[0]).max(eval(&a[1])),
+        other => panic!("not constant: {other:?}"),
+    }
+}
+
+#[test]
+fn operator_precedence_and_associativity() {
+    let cases: &[(&str, f64)] = &[
+        ("1 + 2 * 3", 7.0),
+        ("(1 + 2) * 3", 9.0),
+        ("10 - 4 - 3", 3.0),
+        ("64 / 4 / 2", 8.0),
+        ("2 ^ 3 ^ 2", 512.0),
+        ("-2 ^ 2", -4.0),
+        ("(-2) ^ 2", 4.0),
+        ("2 ^ -1", 0.5),
+        ("2 * -3", -6.0),
+        ("- -3", 3.0),
+        ("1 + 2 < 4", 1.0),
+        ("1 < 2 == 1", 1.0),
+        ("0 || 1 && 0", 0.0),
+        ("1 || 0 && 0", 1.0),
+        ("!0 + 1", 2.0),
+        ("!(1 > 2) * 5", 5.0),
+        ("3 >= 3 && 2 != 2", 0.0),
+        ("if(2 > 1, 10, 20) + max(1, 2)", 12.0),
+        ("1e3 + 2.5E-1 + 0.5e+1", 1005.25),
+        ("+4 - +1", 3.0),
+    ];
+    for (text, want) in cases {
+        let g = elab(&format!(
+            "model m {{ param p = {text}; Se s = p; 1 v; I i = 1; s -> v; v -> i; }}"
+        ));
+        let got = eval(&g.params[0].default);
+        assert_eq!(got, *want, "{text}");
+    }
+}
+
+mod printer_roundtrip {
+    use super::*;
+    use bgc_lang::elaborate::{expr_string, GExpr};
+    use bgc_lang::expr::BinOp;
+    use proptest::prelude::*;
+
+    fn tree() -> impl Strategy<Value = GExpr> {
+        let leaf = prop_oneof![
+            (0u32..20).prop_map(|v| Expr::Num(v as f64)),
+            (-5i32..0).prop_map(|v| Expr::Num(v as f64 / 2.0))
+        ];
+        leaf.prop_recursive(5, 40, 3, |inner| {
+            let op = prop::sample::select(vec![
+                BinOp::Add,
+                BinOp::Sub,
+                BinOp::Mul,
+                BinOp::Div,
+                BinOp::Pow,
+                BinOp::Lt,
+                BinOp::Le,
+                BinOp::Eq,
+                BinOp::Ne,
+                BinOp::And,
+                BinOp::Or,
+            ]);
+            prop_oneof![
+                (op, inner.clone(), inner.clone()).prop_map(|(o, a, b)| Expr::bin(o, a, b)),
+                inner.clone().prop_map(|a| Expr::Neg(Box::new(a))),
+                inner.clone().prop_map(|a| Expr::Not(Box::new(a))),
+                (inner.clone(), inner.clone(), inner).prop_map(|(c, a, b)| Expr::If(
+                    Box::new(c),
+                    Box::new(a),
+                    Box::new(b)
+                )),
+            ]
+        })
+    }
+
+    fn empty() -> Graph {
+        Graph {
+            name: String::new(),
+            params: vec![],
+            elements: vec![],
+            bonds: vec![],
+            signals: vec![],
+            integrators: vec![],
+            outputs: vec![],
+            groups: vec![],
+            tables: vec![],
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// What the dump prints parses back to an expression with the same value:
+        /// the printer's brackets agree with the parser's precedence.
+        #[test]
+        fn printed_expressions_parse_back(e in tree()) {
+            let text = expr_string(&empty(), &e);
+            let g = elab(&format!("model m {{ param p = {text}; Se s = p; 1 v; I i = 1; s -> v; v -> i; }}"));
+            let (want, got) = (eval(&e), eval(&g.params[0].default));
+            prop_assert!(want == got || (want.is_nan() && got.is_nan()), "{text}: {want} vs {got}");
+        }
+    }
+}

@@ -213,6 +213,13 @@ impl FreeFreeBeam {
     pub fn shape(&self, n: usize, s: f64) -> f64 {
         mode_shape(n, s, self.length)
     }
+    /// `Y_n(s_i)` for flexible modes `1..=modes` (rows) at `points` (columns): the TF
+    /// moduli of a beam construct with these points.
+    pub fn shapes_at(&self, modes: usize, points: &[f64]) -> Vec<Vec<f64>> {
+        (1..=modes)
+            .map(|n| points.iter().map(|&s| self.shape(n, s)).collect())
+            .collect()
+    }
     pub fn mass(&self) -> f64 {
         heave_mass(self.length, self.rho_a)
     }

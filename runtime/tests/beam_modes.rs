@@ -209,6 +209,10 @@ fn model_one_frequencies_and_rigid_properties() {
     // Inertia about an end: rhoA L^3 / 3.
     let end = pitch_inertia(5.283, 255.516, 0.0);
     assert!((end - 255.516 * 5.283f64.powi(3) / 3.0).abs() < 1e-9 * end);
+    let table = beam.shapes_at(3, &[0.0, 1.0265, 5.283]);
+    assert_eq!(table.len(), 3);
+    assert_eq!(table[1][1], mode_shape(2, 1.0265, 5.283));
+    assert!((table[2][2] - 2.0).abs() < 1e-12 && (table[1][2] + 2.0).abs() < 1e-12);
     let k = modal_stiffness(2, 5.283, 255.516, 5.519e5);
     assert!((k - beam.modal_mass() * beam.omega(2).powi(2)).abs() < 1e-9 * k);
 }

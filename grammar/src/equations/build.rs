@@ -270,13 +270,11 @@ impl<'g> Builder<'g> {
         });
         for what in bad {
             let span = ctx.map_or_else(|| any_span(self.g), |el| self.g.elements[el].span);
-            {
-                self.diags.push(Diagnostic::error(
-                    format!("cannot read {what} here"),
-                    span,
-                    "in this element's law",
-                ));
-            }
+            self.diags.push(Diagnostic::error(
+                format!("cannot read {what} here"),
+                span,
+                "in this expression",
+            ));
         }
         out
     }

@@ -163,6 +163,43 @@ fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
     None
 }
 
+/// The offset of the innermost bracket still open at the end of `text` (comments and
+/// strings skipped).
+fn unclosed_bracket(text: &str) -> Option<usize> {
+    let bytes = text.as_bytes();
+    let mut open: Vec<usize> = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i < bytes.len() && !(bytes[i] == b'*' && bytes.get(i + 1) == Some(&b'/')) {
+                    i += 1;
+                }
+                i += 1;
+            }
+            b'"' => {
+                i += 1;
+                while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'(' | b'[' | b'{' => open.push(i),
+            b')' | b']' | b'}' => {
+                open.pop();
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    open.pop()
+}
+
 /// What a rule stands for in an "expected ..." message.
 fn describe(rule: Rule) -> &'static str {
     match rule {
@@ -277,6 +314,11 @@ fn syntax_error(file: FileId, text: &str, e: &pest::error::Error<Rule>) -> Diagn
                     wanted.push(d);
                 }
             }
+            // At the start of a statement every statement form is possible; say so
+            // once instead of listing the first token of each.
+            if wanted.contains(&"a statement") {
+                wanted.retain(|w| !matches!(*w, "an element kind" | "`const`" | "a name"));
+            }
             let expected = match wanted.len() {
                 0 => "something else".to_string(),
                 1 => wanted[0].to_string(),
@@ -287,6 +329,12 @@ fn syntax_error(file: FileId, text: &str, e: &pest::error::Error<Rule>) -> Diagn
                 span,
                 format!("expected {expected}"),
             );
+            // At the end of the file, show the bracket that was never closed.
+            if start >= text.len() {
+                if let Some(open) = unclosed_bracket(text) {
+                    d = d.with_label(Span::new(file, open, open + 1), "this is never closed");
+                }
+            }
             // A missing `;` is found at the next statement; show where it belongs.
             if wanted.contains(&"`;`") {
                 let before = text[..start].trim_end();
