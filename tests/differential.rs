@@ -377,8 +377,9 @@ proptest! {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join(format!("random_{seed}.bg"));
         std::fs::write(&path, &spec.source).unwrap();
-        let system = bgc_codegen::compile_file(&path, &[])
-            .map_err(|e| TestCaseError::fail(format!("{e}\n{}", spec.source)))?;
+        let system = bgc_codegen::compile_file(&path, &[]);
+        let _ = std::fs::remove_file(&path);
+        let system = system.map_err(|e| TestCaseError::fail(format!("{e}\n{}", spec.source)))?;
         let interp = Interpreter::new(system);
         check_power_balance(&format!("seed {seed}"), &interp, &spec, seed);
         let n = interp.info().states.len();

@@ -41,10 +41,15 @@ fn main() {
         println!("cargo:rerun-if-changed={}", dir.display());
         for path in bg_files(dir) {
             let path = path.canonicalize().unwrap_or(path);
-            println!("cargo:rerun-if-changed={}", path.display());
             let stem = bgc_codegen::module_name(&path);
             let module = unique(&entries, &format!("file_{stem}"));
-            let code = bgc_codegen::compile_file(&path, &[]).map(|s| bgc_codegen::generate(&s));
+            let mut read = Vec::new();
+            let code = bgc_codegen::compile_file_tracked(&path, &[], &mut read)
+                .map(|(s, _)| bgc_codegen::generate(&s));
+            // Imports and tables, wherever they are.
+            for f in read {
+                println!("cargo:rerun-if-changed={}", f.display());
+            }
             if let Err(e) = &code {
                 println!(
                     "cargo:warning=bgc could not compile {} (the differential test will fail): {}",

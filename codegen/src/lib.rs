@@ -1,9 +1,10 @@
 //! Rust code generation from bgc's causal equations, and the build-script API.
 //!
-//! - [`generate`]: the Rust source of one [`System`] (see [`generate`](mod@generate)
+//! - [`generate()`](fn@generate): the Rust source of one [`System`] (see [`mod@generate`]
 //!   for what the generated code guarantees).
 //! - [`compile_file`]: a `.bg` file to a [`System`] (parse, elaborate, causality,
-//!   equations), every diagnostic rendered as `file:line:column: message`.
+//!   equations), every diagnostic rendered in the compiler style (`file:line:column`
+//!   and a source excerpt).
 //! - [`compile_models`] and [`include_model!`]: the build-script API, in the spirit of
 //!   prost-build. In `build.rs`:
 //!
@@ -22,6 +23,9 @@
 //! use bgc_runtime::Model;
 //! let k = msd::MODEL.prepare(&[]);
 //! ```
+//!
+//! `codegen/example` is a crate that does exactly this (and its tests run the model).
+//! - [`samples`]: small hand-built systems with documented equations, for tests.
 
 pub mod generate;
 pub mod samples;
@@ -53,8 +57,20 @@ pub fn compile_file_with_warnings(
     path: &Path,
     consts: &[(String, f64)],
 ) -> Result<(System, String), String> {
+    compile_file_tracked(path, consts, &mut Vec::new())
+}
+
+/// [`compile_file_with_warnings`], also appending to `files` every file that was read
+/// (the model, its imports, its CSV tables), whether or not it compiled: what a build
+/// script must watch.
+pub fn compile_file_tracked(
+    path: &Path,
+    consts: &[(String, f64)],
+    files: &mut Vec<PathBuf>,
+) -> Result<(System, String), String> {
     let mut sources = Sources::default();
     let (graph, mut diags) = bgc_lang::elaborate::elaborate_file(&mut sources, path, consts);
+    files.extend(sources.files.iter().map(|f| f.path.clone()));
     let system = match graph {
         Some(g) if !has_errors(&diags) => {
             let (system, more) = bgc_lang::equations::derive(&g);
@@ -89,6 +105,16 @@ pub fn compile_models_to(
     out_dir: &Path,
     consts: &[(String, f64)],
 ) -> Result<Vec<String>, String> {
+    compile_models_tracked(paths, out_dir, consts, &mut Vec::new())
+}
+
+/// [`compile_models_to`], also appending every file read to `files`.
+pub fn compile_models_tracked(
+    paths: &[impl AsRef<Path>],
+    out_dir: &Path,
+    consts: &[(String, f64)],
+    files: &mut Vec<PathBuf>,
+) -> Result<Vec<String>, String> {
     let mut names = Vec::new();
     let mut errors = Vec::new();
     for p in paths {
@@ -101,8 +127,9 @@ pub fn compile_models_to(
             ));
             continue;
         }
-        match compile_file(p, consts) {
-            Ok(system) => {
+        files.push(p.to_path_buf());
+        match compile_file_tracked(p, consts, files) {
+            Ok((system, _warnings)) => {
                 let code = generate(&system);
                 let target = out_dir.join(format!("{name}.rs"));
                 if std::fs::read_to_string(&target).ok().as_deref() != Some(code.as_str()) {
@@ -123,20 +150,18 @@ pub fn compile_models_to(
 }
 
 /// For `build.rs`: compiles `.bg` files into `OUT_DIR/<stem>.rs` for
-/// [`include_model!`], and tells cargo to rerun when a model file (or a file in its
-/// directory: imports and tables) changes.
+/// [`include_model!`], and tells cargo to rerun when any file they read (the models,
+/// their imports, their tables) changes.
 pub fn compile_models(paths: &[impl AsRef<Path>]) -> Result<(), String> {
     let out_dir = std::env::var_os("OUT_DIR")
         .map(PathBuf::from)
         .ok_or_else(|| "OUT_DIR is not set: call compile_models from a build script".to_string())?;
-    for p in paths {
-        let p = p.as_ref();
-        println!("cargo:rerun-if-changed={}", p.display());
-        if let Some(dir) = p.parent() {
-            if !dir.as_os_str().is_empty() {
-                println!("cargo:rerun-if-changed={}", dir.display());
-            }
-        }
+    let mut files = Vec::new();
+    let result = compile_models_tracked(paths, &out_dir, &[], &mut files);
+    files.sort();
+    files.dedup();
+    for f in files {
+        println!("cargo:rerun-if-changed={}", f.display());
     }
-    compile_models_to(paths, &out_dir, &[]).map(|_| ())
+    result.map(|_| ())
 }

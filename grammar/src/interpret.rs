@@ -225,6 +225,8 @@ fn eval<T: Scalar>(env: &Env<'_, T>, vars: &[T], e: &IrExpr) -> T {
             }
             apply_bin(*op, eval(env, vars, a), eval(env, vars, b))
         }
+        // Elaboration checks arities; a malformed call is NaN, never a panic.
+        Expr::Call(f, args) if args.len() != f.arity() => T::from(f64::NAN),
         Expr::Call(f, args) => {
             let mut vals = [T::from(0.0); 3];
             for (slot, a) in vals.iter_mut().zip(args) {

@@ -12,10 +12,15 @@ use std::time::{Duration, Instant};
 /// Parse + elaborate + render `text` as if it were `dir/fuzz.bg`; returns whether it
 /// had errors. Asserts it took less than `limit`.
 fn run(text: &str, limit: Duration) -> bool {
+    run_at(&PathBuf::from("tests/valid/fuzz_input.bg"), text, limit)
+}
+
+/// As [`run`], with the text standing in for the file at `path` (so that its imports
+/// and tables resolve as for the original).
+fn run_at(path: &std::path::Path, text: &str, limit: Duration) -> bool {
     let start = Instant::now();
     let mut sources = Sources::default();
-    let dir = PathBuf::from("tests/valid");
-    let id = sources.add(dir.join("fuzz_input.bg"), text.to_string());
+    let id = sources.add(path, text.to_string());
     let (graph, diags) = elaborate_source(&mut sources, id, &[]);
     let rendered = render_diagnostics(&sources, &diags);
     assert!(graph.is_some() || has_errors(&diags));
@@ -25,9 +30,15 @@ fn run(text: &str, limit: Duration) -> bool {
     has_errors(&diags)
 }
 
-fn corpus() -> Vec<String> {
+fn corpus() -> Vec<(PathBuf, String)> {
     let mut v = Vec::new();
-    for dir in ["tests/valid", "../models"] {
+    for dir in [
+        "tests/valid",
+        "tests/valid/lib",
+        "tests/invalid",
+        "../models",
+        "../models/lib",
+    ] {
         let mut files: Vec<_> = std::fs::read_dir(dir)
             .unwrap()
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -35,7 +46,8 @@ fn corpus() -> Vec<String> {
             .collect();
         files.sort();
         for f in files {
-            v.push(std::fs::read_to_string(f).unwrap());
+            let text = std::fs::read_to_string(&f).unwrap();
+            v.push((f, text));
         }
     }
     v
@@ -215,8 +227,8 @@ proptest! {
     #[test]
     fn mutated_models(which in any::<prop::sample::Index>(), muts in prop::collection::vec(mutation(), 1..6)) {
         let c = corpus();
-        let text = &c[which.index(c.len())];
-        run(&mutate(text, &muts), LIMIT);
+        let (path, text) = &c[which.index(c.len())];
+        run_at(path, &mutate(text, &muts), LIMIT);
     }
 }
 

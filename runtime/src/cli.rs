@@ -63,6 +63,10 @@ pub struct SimulateArgs {
     /// Steps before the run is given up.
     #[arg(long, default_value_t = 10_000_000)]
     pub max_steps: usize,
+    /// Longest step the solver may take (default: the output interval with a grid, no
+    /// limit with `--every-step`), so that no input shorter than it is stepped over.
+    #[arg(long)]
+    pub max_step: Option<f64>,
     /// Initial state.
     #[arg(long, value_enum, default_value_t = InitArg::Default)]
     pub init: InitArg,
@@ -254,6 +258,7 @@ pub fn with_end_time(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> Simula
 /// The solver options the simulate arguments describe; `window` for `activity`.
 pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOptions {
     let t_end = args.t_end.unwrap_or(DEFAULT_END_TIME);
+    let grid = args.dt.unwrap_or(t_end / 1000.0);
     SolveOptions {
         method: args.method,
         rtol: args.rtol,
@@ -262,9 +267,14 @@ pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOp
         output: if args.every_step {
             Output::EveryStep
         } else {
-            Output::Grid(args.dt.unwrap_or(t_end / 1000.0))
+            Output::Grid(grid)
         },
         max_steps: args.max_steps,
+        max_step: if args.every_step {
+            args.max_step
+        } else {
+            Some(args.max_step.unwrap_or(grid))
+        },
         window,
         initial: match args.init {
             InitArg::Default => Initial::Default,

@@ -90,6 +90,10 @@ pub struct SolveOptions {
     pub output: Output,
     /// Accepted steps before the run is stopped as a failure.
     pub max_steps: usize,
+    /// The longest step the solver may take (`None`: no limit). An implicit method on a
+    /// model at rest takes steps as long as the run and steps over a short input (a
+    /// road bump, a pulse) without seeing it; a limit makes it look.
+    pub max_step: Option<f64>,
     /// The activity window `(from, to)`; `None` is the whole run.
     pub window: Option<(f64, f64)>,
     pub initial: Initial,
@@ -104,6 +108,7 @@ impl Default for SolveOptions {
             t_end: 1.0,
             output: Output::Grid(0.01),
             max_steps: 10_000_000,
+            max_step: None,
             window: None,
             initial: Initial::Default,
         }
@@ -358,6 +363,21 @@ impl<'a> Run<'a> {
             stops.push(to);
         }
         stops.push(o.t_end);
+        if let Some(h) = o.max_step.filter(|h| h.is_finite() && *h > 0.0) {
+            // Stop times bound the step: the solver lands on each one exactly. The
+            // window's own stops are kept exact (they are compared by value later).
+            let close = 1e-9 * o.t_end.max(1.0);
+            let window_stops = stops.clone();
+            let mut i = 1.0;
+            while i * h < o.t_end - close {
+                let t = i * h;
+                if window_stops.iter().all(|&w| (w - t).abs() > close) {
+                    stops.push(t);
+                }
+                i += 1.0;
+            }
+            stops.sort_by(f64::total_cmp);
+        }
         let zeros = vec![0.0; 2 * nb];
         let mut run = Run {
             model,

@@ -291,7 +291,7 @@ fn blow_up_in_finite_time_reports_the_time_and_the_state_and_keeps_the_samples()
     for method in METHODS {
         let o = SolveOptions {
             output: Output::Grid(0.01),
-            ..opts(method, 1e-8, 2.0)
+            ..opts(method, 1e-8, 10.0)
         };
         let sim = simulate(&model, &k, &o).unwrap();
         let f = sim
@@ -418,4 +418,39 @@ fn invalid_options_are_errors_not_runs() {
     };
     let sim = run(&model, &given);
     assert_eq!(sim.states[0], vec![0.0, 0.1]);
+}
+
+#[test]
+fn a_step_limit_keeps_the_solver_from_stepping_over_a_short_input() {
+    let model = pulse();
+    let k = model.prepare(&[]);
+    let exact = (-(10.0_f64 - 5.1)).exp() * (1.0 - (-0.1_f64).exp());
+    for method in [
+        Method::Bdf,
+        Method::Esdirk34,
+        Method::TrBdf2,
+        Method::Tsit45,
+    ] {
+        let limited = SolveOptions {
+            max_step: Some(0.02),
+            ..opts(method, 1e-8, 10.0)
+        };
+        let sim = simulate(&model, &k, &limited).unwrap();
+        assert!(sim.failure.is_none(), "{method:?}: {:?}", sim.failure);
+        let end = sim.states.last().unwrap()[0];
+        assert!(
+            (end - exact).abs() < 1e-5 * exact.max(1e-3) + 1e-7,
+            "{method:?} with a step limit: x(10) = {end}, exact {exact}"
+        );
+    }
+    // Without the limit BDF's steps grow over the resting start past the pulse: this is
+    // what the limit is for (if this ever starts to see the pulse, the test above still
+    // guards the limit itself).
+    let unlimited = SolveOptions {
+        max_step: None,
+        ..opts(Method::Bdf, 1e-8, 10.0)
+    };
+    let sim = simulate(&model, &k, &unlimited).unwrap();
+    let end = sim.states.last().unwrap()[0];
+    eprintln!("BDF without a step limit: x(10) = {end}, exact {exact}");
 }

@@ -113,6 +113,12 @@ pub fn simulator(
         Some(p) if !p.is_empty() => PathBuf::from(p),
         _ => workspace_dir().join("runtime"),
     };
+    if !runtime.join("Cargo.toml").is_file() {
+        return Err(format!(
+            "error: the bgc-runtime crate is not at `{}`: set BGC_RUNTIME_PATH to its directory",
+            runtime.display()
+        ));
+    }
     let model = bgc_codegen::sanitize(&system.info.name).to_lowercase();
     let hash = content_hash(&format!(
         "{}\n{}\n{code}",

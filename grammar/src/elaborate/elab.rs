@@ -1435,13 +1435,16 @@ impl El<'_> {
     fn connect(&mut self) {
         let pending = std::mem::take(&mut self.pending_bonds);
         for pb in &pending {
-            if pb.name.is_some() && pb.chain.len() > 2 {
+            let mut written = pb.name.as_ref();
+            if written.is_some() && pb.chain.len() > 2 {
                 self.error(Diagnostic::error(
                     "a named bond joins exactly two elements",
                     pb.span,
                     "this chain makes several bonds",
                 ));
-                continue;
+                // Make the bonds anyway (unnamed), so that their ends do not also
+                // report missing bonds.
+                written = None;
             }
             let ends: Vec<Option<(ElementId, Option<u32>)>> = pb
                 .chain
@@ -1462,11 +1465,8 @@ impl El<'_> {
                     continue;
                 }
                 let id = self.bonds.len();
-                let name = pb
-                    .name
-                    .as_ref()
-                    .map(|n| format!("{}{}", self.prefix_of(pb.scope), n.name));
-                if let Some(n) = &pb.name {
+                let name = written.map(|n| format!("{}{}", self.prefix_of(pb.scope), n.name));
+                if let Some(n) = written {
                     if self
                         .declare(pb.scope, &n.name, Entity::Bond(id), n.span)
                         .is_none()

@@ -39,9 +39,10 @@ fn sanitize(name: &str) -> String {
     let mut s = String::new();
     let name = name.replace("->", "_to_");
     for ch in name.chars() {
-        if ch.is_ascii_alphanumeric() || ch == '_' {
+        if ch.is_ascii_alphanumeric() {
             s.push(ch);
         } else if !s.ends_with('_') {
+            // Separators (`.`, `[`, `]`, `_`) collapse into one underscore.
             s.push('_');
         }
     }

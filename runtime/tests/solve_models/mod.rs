@@ -521,3 +521,25 @@ pub fn check_jacobian(model: &dyn Model, k: &[f64], t: f64, x: &[f64]) {
         }
     }
 }
+
+/// `x' = -x + pulse(t)`, the pulse 1 on `[5.0, 5.1)` and 0 elsewhere, from `x = 0`:
+/// at rest until the pulse, then `x(t) = e^-(t - 5.1) (1 - e^-0.1)` after it. An
+/// implicit method that is not limited in step steps over the pulse entirely. No bonds.
+pub fn pulse() -> TestModel {
+    TestModel {
+        info: info(Spec {
+            name: "pulse",
+            states: &[("x", StateKind::Integral, None)],
+            parameters: &[],
+            elements: &[],
+            bonds: &[],
+        }),
+        eval: |t, x, _k, dx, _e, _f| {
+            let on = if (5.0..5.1).contains(&t) { 1.0 } else { 0.0 };
+            dx[0] = -x[0] + on;
+        },
+        jac: |_t, _x, _k, j| j[0] = -1.0,
+        init: |_k, x0| x0.fill(0.0),
+        energy: no_energy,
+    }
+}
