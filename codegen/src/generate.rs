@@ -600,7 +600,9 @@ fn scalar_method(f: Func) -> &'static str {
         Func::Pow => "powf",
         Func::Floor => "floor",
         Func::Ceil => "ceil",
-        Func::BeamRoot | Func::BeamShape => "nan",
+        // Lowered to `bgc_runtime::beam` calls by `Scope::call`; never looked up here.
+        Func::BeamRoot => "beam_root",
+        Func::BeamShape => "beam_shape",
     }
 }
 

@@ -319,9 +319,9 @@ pub fn apply_func<T: Scalar>(f: Func, args: &[T]) -> T {
 }
 
 /// Folds sub-expressions of fixed numbers into numbers and drops identities that
-/// change no value (`x * 1`, `x + 0`, `x / 1`, `-(-x)`, `if` on a literal). Leaves
-/// (parameters included: they are run-time inputs) are never folded. `x * 0` is kept:
-/// it is not 0 when `x` is infinite or NaN.
+/// change no value, not even the sign of a zero (`x * 1`, `x - 0`, `x / 1`, `x ^ 1`,
+/// `-(-x)`, `if` on a literal). Leaves (parameters included: they are run-time inputs)
+/// are never folded. `x * 0` is kept: it is not 0 when `x` is infinite or NaN.
 pub fn fold<L: Clone>(e: &Expr<L>) -> Expr<L> {
     match e {
         Expr::Num(_) | Expr::Leaf(_) => e.clone(),
@@ -348,8 +348,8 @@ pub fn fold<L: Clone>(e: &Expr<L>) -> Expr<L> {
                 (BinOp::Mul, _, Expr::Num(y)) if *y == 1.0 => a,
                 (BinOp::Mul, Expr::Num(x), _) if *x == 1.0 => b,
                 (BinOp::Div, _, Expr::Num(y)) if *y == 1.0 => a,
-                (BinOp::Add | BinOp::Sub, _, Expr::Num(y)) if *y == 0.0 => a,
-                (BinOp::Add, Expr::Num(x), _) if *x == 0.0 => b,
+                // `x - 0` is `x` for every x; `x + 0` is not (-0 + 0 = +0).
+                (BinOp::Sub, _, Expr::Num(y)) if *y == 0.0 && y.is_sign_positive() => a,
                 (BinOp::Pow, _, Expr::Num(y)) if *y == 1.0 => a,
                 _ => Expr::Bin(*op, Box::new(a), Box::new(b)),
             }
@@ -850,6 +850,10 @@ mod tests {
             fold(&bin(BinOp::Mul, p.clone(), Expr::Num(0.0))),
             bin(BinOp::Mul, p.clone(), Expr::Num(0.0))
         );
+        // `x - 0` is the identity, `x + 0` is not (it turns -0 into +0).
+        assert_eq!(fold(&bin(BinOp::Sub, p.clone(), Expr::Num(0.0))), p);
+        let plus_zero = bin(BinOp::Add, p.clone(), Expr::Num(0.0));
+        assert_eq!(fold(&plus_zero), plus_zero);
         let root = fold(&Expr::<Leaf>::Call(Func::BeamRoot, vec![Expr::Num(1.0)]));
         assert!(matches!(root, Expr::Num(v) if (v - 4.730040744862704).abs() < 1e-12));
         assert!(matches!(

@@ -174,11 +174,12 @@ pub fn simulator(
         let _ = std::fs::copy(workspace_dir().join("Cargo.lock"), &lock);
     }
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    // Cargo's progress goes to standard error, so the first `bgc simulate` of a model
+    // shows why it takes a while while its CSV on standard output stays clean.
     eprintln!("bgc: compiling the simulator of `{}`", system.info.name);
     let status = Command::new(&cargo)
         .arg("build")
         .arg("--release")
-        .arg("--quiet")
         .arg("--manifest-path")
         .arg(dir.join("Cargo.toml"))
         .arg("--target-dir")
