@@ -838,8 +838,10 @@ impl<'a> Gen<'a> {
             let doc_y = format!(" Table `{}`: values.", t.name);
             out.extend(quote! {
                 #[doc = #doc]
+                #[allow(clippy::all)]
                 static #xs_id: [f64; #n] = [#(#xs),*];
                 #[doc = #doc_y]
+                #[allow(clippy::all)]
                 static #ys_id: [f64; #n] = [#(#ys),*];
             });
         }

@@ -38,7 +38,10 @@ fn identifiers_are_sanitised() {
     assert_eq!(bgc_codegen::sanitize("frame.mode[2].p"), "frame_mode_2_p");
     assert_eq!(bgc_codegen::sanitize("2x"), "v2x");
     assert_eq!(bgc_codegen::sanitize("a->b"), "a_b");
-    assert_eq!(bgc_codegen::sanitize("f_frame.F_mode[1]->x"), "f_frame_F_mode_1_x");
+    assert_eq!(
+        bgc_codegen::sanitize("f_frame.F_mode[1]->x"),
+        "f_frame_F_mode_1_x"
+    );
     assert_eq!(bgc_codegen::sanitize("_"), "v");
     assert_eq!(bgc_codegen::struct_name("quarter_car"), "QuarterCar");
 }

@@ -5,12 +5,13 @@
 //! include it with `#[path]`.
 //!
 //! Guarantees of [`graph`]: the graph is a tree of 0- and 1-junctions joined by bonds,
-//! TFs, MTFs (time-modulated) and GYs, whose causality is integral and has no algebraic
-//! loop by construction: every 1-junction has exactly one I (which sets its flow) and
-//! every 0-junction exactly one C (which sets its effort); a plain bond or TF joins
-//! junctions of opposite kinds and a GY junctions of the same kind; Se and linear or
-//! flow-driven R sit on 1-junctions, Sf and effort-driven R on 0-junctions. All I and C
-//! are linear (closed-form stored energy). [`Spec::lossy`] and [`Spec::sourced`] say
+//! TFs, MTFs and MGYs (modulated by time or a state) and GYs, whose causality is
+//! integral and has no algebraic loop by construction: every 1-junction has exactly
+//! one I (which sets its flow) and every 0-junction exactly one C (which sets its
+//! effort); a plain bond or (M)TF joins junctions of opposite kinds and a (M)GY
+//! junctions of the same kind; Se and linear or flow-driven R sit on 1-junctions, Sf
+//! and effort-driven R on 0-junctions. All I and C are linear (closed-form stored
+//! energy). [`Spec::lossy`] and [`Spec::sourced`] say
 //! whether the graph has R elements and sources; bond directions are random.
 
 /// What [`graph`] produced.
@@ -78,33 +79,44 @@ pub fn graph(seed: u64) -> Spec {
     let mut any_r = false;
     for i in 1..n {
         let parent = rng.below(i);
-        let link = rng.below(4);
+        let link = rng.below(5);
         let child_one = match link {
-            // GY keeps the junction kind, a bond or (M)TF flips it.
-            3 => is_one[parent],
+            // (M)GY keeps the junction kind, a bond or (M)TF flips it.
+            3 | 4 => is_one[parent],
             _ => !is_one[parent],
         };
         is_one.push(child_one);
         let (p, c) = (format!("j{parent}"), format!("j{i}"));
-        match link {
-            0 => bond(&mut rng, &mut bonds, &p, &c),
-            1..=3 => {
-                let tp = format!("tp{i}");
-                let modulus = rng.value(0.3, 3.0);
-                match link {
-                    1 => decls.push_str(&format!("    TF {tp} = {modulus};\n")),
-                    2 => decls.push_str(&format!(
-                        "    MTF {tp} = {modulus} + {} * sin({} * t);\n",
-                        rng.value(0.05, 0.2),
-                        rng.value(0.5, 4.0)
-                    )),
-                    _ => decls.push_str(&format!("    GY {tp} = {modulus};\n")),
-                }
-                // Port 1 is the bond into the 2-port; either side may be port 1.
-                let (a, b) = if rng.chance(0.5) { (&p, &c) } else { (&c, &p) };
-                bonds.push_str(&format!("    {a} -> {tp};\n    {tp} -> {b};\n"));
+        // The state that fixes the parent junction's common variable: what modulated
+        // 2-ports read (a state-modulated 2-port still conserves power).
+        let parent_state = if is_one[parent] {
+            format!("m{parent}.p")
+        } else {
+            format!("s{parent}.q")
+        };
+        if link == 0 {
+            bond(&mut rng, &mut bonds, &p, &c);
+        } else {
+            let tp = format!("tp{i}");
+            let modulus = rng.value(0.3, 3.0);
+            let wobble = rng.value(0.05, 0.2);
+            let w = rng.value(0.5, 4.0);
+            match link {
+                1 => decls.push_str(&format!("    TF {tp} = {modulus};\n")),
+                2 if rng.chance(0.5) => decls.push_str(&format!(
+                    "    MTF {tp} = {modulus} + {wobble} * sin({w} * t);\n"
+                )),
+                2 => decls.push_str(&format!(
+                    "    MTF {tp} = {modulus} + {wobble} * cos({parent_state});\n"
+                )),
+                3 => decls.push_str(&format!("    GY {tp} = {modulus};\n")),
+                _ => decls.push_str(&format!(
+                    "    MGY {tp} = {modulus} + {wobble} * sin({parent_state} + {w} * t);\n"
+                )),
             }
-            _ => unreachable!(),
+            // Port 1 is the bond into the 2-port; either side may be port 1.
+            let (a, b) = if rng.chance(0.5) { (&p, &c) } else { (&c, &p) };
+            bonds.push_str(&format!("    {a} -> {tp};\n    {tp} -> {b};\n"));
         }
     }
     for (i, &one) in is_one.iter().enumerate() {
