@@ -5,7 +5,6 @@
 //! generated code), the interpreter with `--interpret`; both take the runtime's
 //! [`bgc_runtime::cli::ActivityArgs`] and print the same report.
 
-use bgc_lang::interpret::Interpreter;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -24,24 +23,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let consts = match super::build::parse_consts(&args.consts) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    if !args.interpret {
-        return super::build::run_compiled(&args.file, &consts, "activity");
-    }
-    match bgc_codegen::compile_file_with_warnings(&args.file, &consts) {
-        Ok((system, warnings)) => {
-            eprint!("{warnings}");
-            bgc_runtime::cli::run_activity(&Interpreter::new(system), &args.activity)
-        }
-        Err(e) => {
-            eprintln!("{e}");
-            ExitCode::from(1)
-        }
-    }
+    super::run_model(
+        &args.file,
+        args.interpret,
+        &args.consts,
+        "activity",
+        |model| bgc_runtime::cli::run_activity(model, &args.activity),
+    )
 }

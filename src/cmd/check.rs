@@ -79,15 +79,6 @@ pub fn run(args: Args) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        _ => {
-            let errors = diags.iter().filter(|d| d.is_error()).count();
-            eprintln!(
-                "{}: {} error{}",
-                args.file.display(),
-                errors,
-                if errors == 1 { "" } else { "s" }
-            );
-            ExitCode::from(1)
-        }
+        _ => super::failed(&args.file, &diags),
     }
 }

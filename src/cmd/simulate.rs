@@ -7,7 +7,6 @@
 //! Both take the runtime's [`bgc_runtime::cli::SimulateArgs`], so they accept the same
 //! options and write the same CSV.
 
-use bgc_lang::interpret::Interpreter;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,24 +25,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let consts = match super::build::parse_consts(&args.consts) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    if !args.interpret {
-        return super::build::run_compiled(&args.file, &consts, "simulate");
-    }
-    match bgc_codegen::compile_file_with_warnings(&args.file, &consts) {
-        Ok((system, warnings)) => {
-            eprint!("{warnings}");
-            bgc_runtime::cli::run_simulate(&Interpreter::new(system), &args.sim)
-        }
-        Err(e) => {
-            eprintln!("{e}");
-            ExitCode::from(1)
-        }
-    }
+    super::run_model(
+        &args.file,
+        args.interpret,
+        &args.consts,
+        "simulate",
+        |model| bgc_runtime::cli::run_simulate(model, &args.sim),
+    )
 }

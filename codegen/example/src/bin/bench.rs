@@ -104,6 +104,7 @@ fn main() {
         },
     ];
     let mut rows: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+    let mut run_rows: Vec<String> = Vec::new();
     for case in cases {
         let Some(gen) = generated(case.file) else {
             eprintln!(
@@ -140,6 +141,9 @@ fn main() {
                 best[2] / best[0]
             ));
         }
+        if case.file == "models/truck.bg" {
+            run_rows.extend(whole_runs(&models));
+        }
     }
     for (title, rows) in ["Derivatives", "Jacobian"].iter().zip(rows) {
         println!("\n{title} [evaluations per second]\n");
@@ -151,4 +155,63 @@ fn main() {
             println!("{r}");
         }
     }
+    if !run_rows.is_empty() {
+        println!("\nTruck: one 60 s run from static equilibrium [wall seconds, best of 3]\n");
+        println!(
+            "| method | hand-written | generated | generated / hand | interpreter | interpreter / hand | steps (generated) |"
+        );
+        println!("|---|---|---|---|---|---|---|");
+        for r in run_rows {
+            println!("{r}");
+        }
+    }
+}
+
+/// Wall time of the whole 60 s truck run, as `bgc activity` does it (bond activity
+/// integrated alongside), with the stiff and the explicit method, for the three
+/// implementations `[hand-written, generated, interpreter]`.
+fn whole_runs(models: &[&dyn Model; 3]) -> Vec<String> {
+    use bgc_runtime::solve::{simulate, Initial, Method, Output, SolveOptions};
+    let mut rows = Vec::new();
+    for method in [Method::Bdf, Method::Tsit45] {
+        let options = SolveOptions {
+            method,
+            t_end: 60.0,
+            output: Output::Grid(0.06),
+            max_step: Some(0.06),
+            initial: Initial::Equilibrium,
+            ..SolveOptions::default()
+        };
+        let mut best = [f64::INFINITY; 3];
+        let mut steps = 0;
+        for _ in 0..3 {
+            for (i, m) in models.iter().enumerate() {
+                let k = m.prepare(&[]);
+                let start = Instant::now();
+                let run = simulate(*m, &k, &options);
+                let elapsed = start.elapsed().as_secs_f64();
+                match run {
+                    Ok(sim) if sim.failure.is_none() => {
+                        best[i] = best[i].min(elapsed);
+                        if i == 1 {
+                            steps = sim.stats.steps;
+                        }
+                    }
+                    Ok(sim) => eprintln!("{}: run failed: {:?}", method.name(), sim.failure),
+                    Err(e) => eprintln!("{}: {e}", method.name()),
+                }
+            }
+        }
+        rows.push(format!(
+            "| {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {} |",
+            method.name(),
+            best[0],
+            best[1],
+            best[1] / best[0],
+            best[2],
+            best[2] / best[0],
+            steps
+        ));
+    }
+    rows
 }
