@@ -158,9 +158,9 @@ fn main() {
     if !run_rows.is_empty() {
         println!("\nTruck: one 60 s run from static equilibrium [wall seconds, best of 3]\n");
         println!(
-            "| method | hand-written | generated | generated / hand | interpreter | interpreter / hand | steps (generated) |"
+            "| method | hand-written | generated | generated / hand | interpreter | interpreter / hand | steps hand / generated | bonds measured hand / generated |"
         );
-        println!("|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|");
         for r in run_rows {
             println!("{r}");
         }
@@ -183,7 +183,7 @@ fn whole_runs(models: &[&dyn Model; 3]) -> Vec<String> {
             ..SolveOptions::default()
         };
         let mut best = [f64::INFINITY; 3];
-        let mut steps = 0;
+        let mut steps = [0; 3];
         for _ in 0..3 {
             for (i, m) in models.iter().enumerate() {
                 let k = m.prepare(&[]);
@@ -193,9 +193,7 @@ fn whole_runs(models: &[&dyn Model; 3]) -> Vec<String> {
                 match run {
                     Ok(sim) if sim.failure.is_none() => {
                         best[i] = best[i].min(elapsed);
-                        if i == 1 {
-                            steps = sim.stats.steps;
-                        }
+                        steps[i] = sim.stats.steps;
                     }
                     Ok(sim) => eprintln!("{}: run failed: {:?}", method.name(), sim.failure),
                     Err(e) => eprintln!("{}: {e}", method.name()),
@@ -203,14 +201,17 @@ fn whole_runs(models: &[&dyn Model; 3]) -> Vec<String> {
             }
         }
         rows.push(format!(
-            "| {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {} |",
+            "| {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {} / {} | {} / {} |",
             method.name(),
             best[0],
             best[1],
             best[1] / best[0],
             best[2],
             best[2] / best[0],
-            steps
+            steps[0],
+            steps[1],
+            models[0].info().bonds.len(),
+            models[1].info().bonds.len(),
         ));
     }
     rows
