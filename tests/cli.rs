@@ -183,3 +183,44 @@ fn beam_prints_analytic_and_finite_element_frequencies() {
     }
     assert!(flexible.len() >= 3);
 }
+
+/// `init equilibrium;` in the truck: with no `--init` flag the run starts at rest with
+/// the tyres carrying the whole weight (the spec's check: the normal forces add up to
+/// the total weight), and `--init default` starts from the unloaded springs instead.
+#[test]
+fn the_truck_starts_in_static_equilibrium_by_its_own_declaration() {
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "models/truck.bg",
+            "--interpret",
+            "--t-end",
+            "0.01",
+            "--dt",
+            "0.01",
+            "--columns",
+            "Fz_front,Fz_rear",
+        ];
+        args.extend_from_slice(extra);
+        let out = bgc(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let csv = text(&out.stdout);
+        let first: Vec<f64> = csv
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        first[1] + first[2]
+    };
+    // M_F + M_E + m_L + m_uf + m_ur = 5080 + 2177 + 1000 + 500 + 900 kg.
+    let weight = (5080.0 + 2177.0 + 1000.0 + 500.0 + 900.0) * 9.81;
+    let at_rest = run(&[]);
+    assert!(
+        (at_rest - weight).abs() < 1e-6 * weight,
+        "{at_rest} vs {weight}"
+    );
+    let unloaded = run(&["--init", "default"]);
+    assert!(unloaded.abs() < 1e-9 * weight, "{unloaded}");
+}

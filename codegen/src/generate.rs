@@ -1176,6 +1176,10 @@ impl<'a> Gen<'a> {
             quote!((#n, &[#(#els),*]))
         });
         let outputs = info.outputs.iter().map(|o| str_lit(o));
+        let initial_condition = match info.initial_condition {
+            bgc_runtime::InitialCondition::Given => quote!(Given),
+            bgc_runtime::InitialCondition::Equilibrium => quote!(Equilibrium),
+        };
         quote! {
             #[allow(clippy::all)]
             fn info(&self) -> &::bgc_runtime::ModelInfo {
@@ -1226,6 +1230,7 @@ impl<'a> Gen<'a> {
                         })
                         .collect(),
                     outputs: OUTPUTS.iter().map(|o| o.to_string()).collect(),
+                    initial_condition: ::bgc_runtime::InitialCondition::#initial_condition,
                 })
             }
         }

@@ -121,6 +121,7 @@ pub fn msd() -> System {
     ];
     let info = ModelInfo {
         name: "msd".into(),
+        initial_condition: bgc_runtime::InitialCondition::Given,
         states: vec![
             StateInfo {
                 name: "mass.p".into(),
@@ -266,6 +267,7 @@ pub fn lever() -> System {
     ];
     let info = ModelInfo {
         name: "lever".into(),
+        initial_condition: bgc_runtime::InitialCondition::Given,
         states: vec![
             StateInfo {
                 name: "mass.p".into(),

@@ -621,6 +621,7 @@ mod tests {
         let defaults = [2.0, 50.0, 0.3, 2.0 * 9.81];
         let info = ModelInfo {
             name: "msd".into(),
+            initial_condition: bgc_runtime::InitialCondition::Given,
             states: vec![
                 StateInfo {
                     name: "mass.p".into(),

@@ -455,6 +455,7 @@ mod printer_roundtrip {
             outputs: vec![],
             groups: vec![],
             tables: vec![],
+            initial_equilibrium: false,
         }
     }
 
@@ -471,4 +472,32 @@ mod printer_roundtrip {
             prop_assert!(want == got || (want.is_nan() && got.is_nan()), "{text}: {want} vs {got}");
         }
     }
+}
+
+#[test]
+fn init_equilibrium_is_a_model_declaration_and_reaches_the_model_info() {
+    let text =
+        "model m { param k = 10; param g = 9.81; Se w = -g; 1 v; I mass = 1; C spring = 1 / k; \
+                w -> v; v -> mass; v -> spring; init equilibrium; }";
+    let g = elab(text);
+    assert!(g.initial_equilibrium);
+    let (system, diags) = bgc_lang::equations::derive(&g);
+    assert!(!has_errors(&diags));
+    assert_eq!(
+        system.unwrap().info.initial_condition,
+        bgc_runtime::InitialCondition::Equilibrium
+    );
+    let plain = elab(&text.replace("init equilibrium;", ""));
+    assert!(!plain.initial_equilibrium);
+    // `equilibrium` is not reserved: a state called so can still be initialised.
+    let named = elab(
+        "model m { Se s = 1; 1 v; I equilibrium = 1; s -> v; v -> equilibrium; \
+         init equilibrium.p = 2; }",
+    );
+    assert!(!named.initial_equilibrium);
+    let e = errors(
+        "submodel part(top) { 1 top; I mass = 1; top -> mass; init equilibrium; } \
+         model m { Se s = 1; part p; s -> p.top; }",
+    );
+    assert!(e.contains("`init equilibrium` inside a submodel"), "{e}");
 }

@@ -23,7 +23,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::activity::{analyze, AnalysisOptions};
-use crate::model::{Model, ModelInfo};
+use crate::model::{InitialCondition, Model, ModelInfo};
 use crate::solve::{simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions};
 
 /// How the run starts.
@@ -67,9 +67,10 @@ pub struct SimulateArgs {
     /// limit with `--every-step`), so that no input shorter than it is stepped over.
     #[arg(long)]
     pub max_step: Option<f64>,
-    /// Initial state.
-    #[arg(long, value_enum, default_value_t = InitArg::Default)]
-    pub init: InitArg,
+    /// Initial state (default: what the model declares; `init equilibrium;` in a model
+    /// makes it `equilibrium`, otherwise `default`).
+    #[arg(long, value_enum)]
+    pub init: Option<InitArg>,
     /// Columns to write, e.g. `--columns body.p,x_body` (default: all).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     pub columns: Vec<String>,
@@ -174,7 +175,7 @@ pub fn run_simulate(model: &dyn Model, args: &SimulateArgs) -> ExitCode {
         Err(e) => return usage(&e),
     };
     let k = model.prepare(&overrides);
-    let args = &with_end_time(args, info, &k);
+    let args = &with_model_defaults(args, info, &k);
     let options = solve_options(args, None);
     let sim = match simulate(model, &k, &options) {
         Ok(s) => s,
@@ -202,7 +203,7 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
         ));
     }
     let k = model.prepare(&overrides);
-    let sim_args = with_end_time(&args.sim, info, &k);
+    let sim_args = with_model_defaults(&args.sim, info, &k);
     let t_end = sim_args.t_end.unwrap_or(DEFAULT_END_TIME);
     let window = (args.from.unwrap_or(0.0), args.to.unwrap_or(t_end));
     let options = solve_options(&sim_args, Some(window));
@@ -242,15 +243,22 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
 /// End time when neither `--t-end` nor a model parameter `t_end` gives one.
 pub const DEFAULT_END_TIME: f64 = 10.0;
 
-/// The arguments with the end time resolved: `--t-end`, else the model's `t_end`
-/// parameter (the reference models carry their simulated time as a parameter, so
-/// `--set t_end=...` works too), else [`DEFAULT_END_TIME`].
-pub fn with_end_time(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> SimulateArgs {
+/// The arguments with what the model declares filled in where the command line is
+/// silent: the end time (`--t-end`, else the model's `t_end` parameter, so `--set
+/// t_end=...` works too, else [`DEFAULT_END_TIME`]) and the initial state (`--init`,
+/// else the model's [`InitialCondition`]).
+pub fn with_model_defaults(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> SimulateArgs {
     let mut args = args.clone();
     if args.t_end.is_none() {
         args.t_end = info
             .parameter_index("t_end")
             .and_then(|i| k.get(i).copied());
+    }
+    if args.init.is_none() {
+        args.init = Some(match info.initial_condition {
+            InitialCondition::Given => InitArg::Default,
+            InitialCondition::Equilibrium => InitArg::Equilibrium,
+        });
     }
     args
 }
@@ -277,8 +285,8 @@ pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOp
         },
         window,
         initial: match args.init {
-            InitArg::Default => Initial::Default,
-            InitArg::Equilibrium => Initial::Equilibrium,
+            None | Some(InitArg::Default) => Initial::Default,
+            Some(InitArg::Equilibrium) => Initial::Equilibrium,
         },
     }
 }

@@ -22,7 +22,7 @@ pub mod scalar;
 pub mod solve;
 
 pub use model::{
-    BondInfo, ElementInfo, ElementKind, GroupInfo, Model, ModelInfo, ParameterInfo, SignalSource,
-    StateInfo, StateKind,
+    BondInfo, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model, ModelInfo,
+    ParameterInfo, SignalSource, StateInfo, StateKind,
 };
 pub use scalar::{Dual, Scalar};

@@ -71,6 +71,20 @@ pub struct ModelInfo {
     pub bonds: Vec<BondInfo>,
     pub groups: Vec<GroupInfo>,
     pub outputs: Vec<String>,
+    /// Where a run starts unless the caller says otherwise.
+    #[serde(default)]
+    pub initial_condition: InitialCondition,
+}
+
+/// How a model's runs start by default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum InitialCondition {
+    /// [`Model::initial_state`]: the model's `init` values, else zero.
+    #[default]
+    Given,
+    /// Static equilibrium (`init equilibrium;` in the model), solved from the given
+    /// values by `crate::equilibrium`.
+    Equilibrium,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

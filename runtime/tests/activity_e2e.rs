@@ -74,6 +74,7 @@ impl Coupled {
         Coupled {
             info: ModelInfo {
                 name: "coupled".into(),
+                initial_condition: bgc_runtime::InitialCondition::Given,
                 states: states
                     .iter()
                     .map(|&(name, kind, e)| StateInfo {

@@ -259,7 +259,7 @@ fn the_simulator_main_dispatches_subcommands() {
 
 #[test]
 fn end_time_comes_from_the_flag_then_the_model_parameter_t_end() {
-    use bgc_runtime::cli::{with_end_time, DEFAULT_END_TIME};
+    use bgc_runtime::cli::{with_model_defaults, DEFAULT_END_TIME};
     use bgc_runtime::{ModelInfo, ParameterInfo};
     let parameter = |name: &str| ParameterInfo {
         name: name.into(),
@@ -276,9 +276,30 @@ fn end_time_comes_from_the_flag_then_the_model_parameter_t_end() {
     };
     let k = [1.0, 60.0];
     let resolved = |args: &SimulateArgs, info: &ModelInfo| {
-        solve_options(&with_end_time(args, info, &k), None).t_end
+        solve_options(&with_model_defaults(args, info, &k), None).t_end
     };
     assert_eq!(resolved(&sim_args(&[]), &with_t_end), 60.0);
     assert_eq!(resolved(&sim_args(&["--t-end", "2"]), &with_t_end), 2.0);
     assert_eq!(resolved(&sim_args(&[]), &without), DEFAULT_END_TIME);
+}
+
+#[test]
+fn initial_state_comes_from_the_flag_then_the_model_declaration() {
+    use bgc_runtime::cli::with_model_defaults;
+    use bgc_runtime::{InitialCondition, ModelInfo};
+    let at_rest = ModelInfo {
+        initial_condition: InitialCondition::Equilibrium,
+        ..ModelInfo::default()
+    };
+    let given = ModelInfo::default();
+    let initial = |args: &[&str], info: &ModelInfo| {
+        solve_options(&with_model_defaults(&sim_args(args), info, &[]), None).initial
+    };
+    assert_eq!(initial(&[], &at_rest), Initial::Equilibrium);
+    assert_eq!(initial(&["--init", "default"], &at_rest), Initial::Default);
+    assert_eq!(initial(&[], &given), Initial::Default);
+    assert_eq!(
+        initial(&["--init", "equilibrium"], &given),
+        Initial::Equilibrium
+    );
 }

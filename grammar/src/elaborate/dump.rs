@@ -156,6 +156,9 @@ fn write_expr(g: &Graph, e: &GExpr, outer: u8, s: &mut String) {
 pub fn dump(g: &Graph) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "model {}", g.name);
+    if g.initial_equilibrium {
+        let _ = writeln!(s, "init equilibrium");
+    }
     let _ = writeln!(s, "params ({}):", g.params.len());
     for p in &g.params {
         let unit = p

@@ -204,6 +204,8 @@ pub(super) struct El<'s> {
     pub groups: Vec<PGroup>,
     pub tables: Vec<Table>,
     inits: Vec<PInit>,
+    /// Where `init equilibrium;` was written, if it was.
+    initial_equilibrium: Option<Span>,
     resolved_outputs: Vec<Output>,
     pending_bonds: Vec<PendingBond>,
     overrides: Vec<(String, f64, bool)>,
@@ -254,6 +256,7 @@ pub(super) fn run(
         groups: Vec::new(),
         tables: Vec::new(),
         inits: Vec::new(),
+        initial_equilibrium: None,
         resolved_outputs: Vec::new(),
         pending_bonds: Vec::new(),
         overrides: consts.iter().map(|(n, v)| (n.clone(), *v, false)).collect(),
@@ -766,6 +769,30 @@ impl El<'_> {
                     src: (expr.clone(), scope),
                     span: *span,
                 });
+            }
+            Stmt::InitEquilibrium { span } => {
+                if let Some(at) = self.instance_of(scope) {
+                    self.diags.push(
+                        Diagnostic::error(
+                            "`init equilibrium` inside a submodel",
+                            *span,
+                            "the start of a run belongs to the whole model",
+                        )
+                        .with_label(at, "in this instance")
+                        .with_note("write `init equilibrium;` in the `model` block"),
+                    );
+                } else if let Some(first) = self.initial_equilibrium {
+                    self.diags.push(
+                        Diagnostic::warning(
+                            "`init equilibrium` is written twice",
+                            *span,
+                            "written again here",
+                        )
+                        .with_label(first, "first written here"),
+                    );
+                } else {
+                    self.initial_equilibrium = Some(*span);
+                }
             }
             Stmt::Init { target, expr, span } => self.inits.push(PInit {
                 target: target.clone(),
@@ -2497,6 +2524,7 @@ impl El<'_> {
                 .collect(),
             groups,
             tables: self.tables.clone(),
+            initial_equilibrium: self.initial_equilibrium.is_some(),
         };
         Some(graph)
     }

@@ -61,6 +61,10 @@ pub struct Graph {
     pub outputs: Vec<Output>,
     pub groups: Vec<Group>,
     pub tables: Vec<Table>,
+    /// `init equilibrium;`: runs start from static equilibrium (the `init` values are
+    /// the starting guess) unless the command line says otherwise.
+    #[serde(default)]
+    pub initial_equilibrium: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -860,6 +860,11 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
         .collect();
     let info = ModelInfo {
         name: g.name.clone(),
+        initial_condition: if g.initial_equilibrium {
+            bgc_runtime::InitialCondition::Equilibrium
+        } else {
+            bgc_runtime::InitialCondition::Given
+        },
         states: state_infos,
         parameters,
         elements,

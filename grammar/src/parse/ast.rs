@@ -143,6 +143,10 @@ pub enum Stmt {
         expr: Expr,
         span: Span,
     },
+    /// `init equilibrium;`: the model starts from static equilibrium.
+    InitEquilibrium {
+        span: Span,
+    },
     Group {
         name: DeclName,
         members: Vec<Path>,
@@ -192,6 +196,7 @@ impl Stmt {
             | Stmt::Signal { span, .. }
             | Stmt::Output { span, .. }
             | Stmt::Init { span, .. }
+            | Stmt::InitEquilibrium { span }
             | Stmt::Group { span, .. }
             | Stmt::For { span, .. }
             | Stmt::Beam { span, .. }

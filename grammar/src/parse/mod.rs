@@ -256,6 +256,7 @@ fn describe(rule: Rule) -> &'static str {
         | Rule::signal_decl
         | Rule::output_decl
         | Rule::init_decl
+        | Rule::init_equilibrium
         | Rule::group_decl
         | Rule::for_loop
         | Rule::beam_decl
@@ -575,6 +576,7 @@ impl Builder {
                 expr: self.expr(k.next()?),
                 span,
             },
+            Rule::init_equilibrium => Stmt::InitEquilibrium { span },
             Rule::init_decl => Stmt::Init {
                 target: self.path(k.next()?),
                 expr: self.expr(k.next()?),

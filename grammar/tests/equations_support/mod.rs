@@ -86,6 +86,7 @@ impl Builder {
                 outputs: vec![],
                 groups: vec![],
                 tables: vec![],
+                initial_equilibrium: false,
             },
             next: 0,
         }

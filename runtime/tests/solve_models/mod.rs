@@ -95,6 +95,7 @@ pub fn info(s: Spec) -> ModelInfo {
     }
     ModelInfo {
         name: s.name.into(),
+        initial_condition: bgc_runtime::InitialCondition::Given,
         states: s
             .states
             .iter()

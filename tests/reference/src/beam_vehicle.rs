@@ -441,6 +441,8 @@ fn build_info(modes: usize) -> ModelInfo {
     flexible.sort_unstable();
     ModelInfo {
         name: "beam_vehicle".into(),
+        // Model 1 starts at rest with every state zero (no gravity).
+        initial_condition: bgc_runtime::InitialCondition::Given,
         states,
         parameters: PARAMETERS
             .iter()

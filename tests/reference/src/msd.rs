@@ -47,6 +47,7 @@ impl Model for Msd {
             };
             ModelInfo {
                 name: "msd".into(),
+                initial_condition: bgc_runtime::InitialCondition::Given,
                 states: vec![
                     StateInfo {
                         name: "mass.p".into(),
