@@ -814,6 +814,21 @@ fn beam(p_mode: f64, q_mode: f64) -> Net {
 }
 
 #[test]
+fn an_empty_group_says_so_rather_than_reporting_a_boundary() {
+    // The rigid variant of a model keeps the group's name but none of its elements.
+    let mut n = beam(1.0, 2.0);
+    n.group("flexible_in_rigid_variant", &[]);
+    let r = n.run();
+    let empty = &r.groups[1];
+    assert_eq!(empty.members, 0);
+    assert_eq!(empty.max_ra, None);
+    assert_eq!(r.groups[0].members, 5);
+    assert!(r.render_text().contains(
+        "flexible_in_rigid_variant: empty (this variant of the model has no elements in it)"
+    ));
+}
+
+#[test]
 fn group_max_ra_is_measured_at_the_point_junctions_outside_the_group() {
     let r = beam(1.0, 2.0).run();
     let g = &r.groups[0];

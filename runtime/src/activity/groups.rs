@@ -55,6 +55,7 @@ pub(super) fn groups(g: &Graph, warnings: &mut Vec<String>) -> Vec<GroupActivity
             }
             GroupActivity {
                 group: group.name.clone(),
+                members: member.iter().filter(|&&m| m).count(),
                 max_ra: best.map(|(r, _, _)| r),
                 bond: best.map(|(_, b, _)| g.bond_name(b).to_string()),
                 junction: best.map(|(_, _, j)| g.name(j).to_string()),

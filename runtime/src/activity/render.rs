@@ -161,6 +161,11 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
                     "at or above the threshold, not negligible"
                 }
             )?,
+            _ if g.members == 0 => writeln!(
+                s,
+                "{}: empty (this variant of the model has no elements in it)",
+                g.group
+            )?,
             _ => writeln!(
                 s,
                 "{}: no boundary bond ends on an outside junction",

@@ -308,6 +308,9 @@ pub struct Partition {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GroupActivity {
     pub group: String,
+    /// Number of elements in the group (0 in a variant that leaves them out, e.g. the
+    /// rigid truck with `--const n_flex=0`).
+    pub members: usize,
     /// Maximum RA over the boundary bonds, each measured at its junction outside the
     /// group; `None` when no boundary bond ends on an outside junction.
     pub max_ra: Option<f64>,
