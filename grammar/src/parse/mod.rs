@@ -116,11 +116,10 @@ fn recover(file: FileId, text: &str, first: pest::error::Error<Rule>) -> Vec<Dia
     diags
 }
 
-/// Refuses input whose brackets nest too deep for a recursive-descent parser.
-/// Comments and strings are skipped so that their brackets do not count.
-fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
+/// Calls `visit(offset, opens)` for every bracket of `text` outside comments and
+/// strings, in order, until `visit` returns `false`.
+fn scan_brackets(text: &str, mut visit: impl FnMut(usize, bool) -> bool) {
     let bytes = text.as_bytes();
-    let mut depth = 0usize;
     let mut i = 0;
     while i < bytes.len() {
         match bytes[i] {
@@ -142,61 +141,53 @@ fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
                     i += 1;
                 }
             }
-            b'(' | b'[' | b'{' => {
-                depth += 1;
-                if depth > MAX_NESTING {
-                    return Some(
-                        Diagnostic::error(
-                            format!("brackets nested more than {MAX_NESTING} deep"),
-                            Span::new(file, i, i + 1),
-                            "too deep",
-                        )
-                        .with_note("split the expression with `signal`s"),
-                    );
-                }
-            }
-            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+            b'(' | b'[' | b'{' if !visit(i, true) => return,
+            b')' | b']' | b'}' if !visit(i, false) => return,
             _ => {}
         }
         i += 1;
     }
-    None
+}
+
+/// Refuses input whose brackets nest too deep for a recursive-descent parser.
+/// Comments and strings are skipped so that their brackets do not count.
+fn check_nesting(file: FileId, text: &str) -> Option<Diagnostic> {
+    let mut depth = 0usize;
+    let mut too_deep = None;
+    scan_brackets(text, |i, opens| {
+        if !opens {
+            depth = depth.saturating_sub(1);
+            return true;
+        }
+        depth += 1;
+        if depth > MAX_NESTING {
+            too_deep = Some(i);
+            return false;
+        }
+        true
+    });
+    too_deep.map(|i| {
+        Diagnostic::error(
+            format!("brackets nested more than {MAX_NESTING} deep"),
+            Span::new(file, i, i + 1),
+            "too deep",
+        )
+        .with_note("split the expression with `signal`s")
+    })
 }
 
 /// The offset of the innermost bracket still open at the end of `text` (comments and
 /// strings skipped).
 fn unclosed_bracket(text: &str) -> Option<usize> {
-    let bytes = text.as_bytes();
     let mut open: Vec<usize> = Vec::new();
-    let mut i = 0;
-    while i < bytes.len() {
-        match bytes[i] {
-            b'/' if bytes.get(i + 1) == Some(&b'/') => {
-                while i < bytes.len() && bytes[i] != b'\n' {
-                    i += 1;
-                }
-            }
-            b'/' if bytes.get(i + 1) == Some(&b'*') => {
-                i += 2;
-                while i < bytes.len() && !(bytes[i] == b'*' && bytes.get(i + 1) == Some(&b'/')) {
-                    i += 1;
-                }
-                i += 1;
-            }
-            b'"' => {
-                i += 1;
-                while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
-                    i += 1;
-                }
-            }
-            b'(' | b'[' | b'{' => open.push(i),
-            b')' | b']' | b'}' => {
-                open.pop();
-            }
-            _ => {}
+    scan_brackets(text, |i, opens| {
+        if opens {
+            open.push(i);
+        } else {
+            open.pop();
         }
-        i += 1;
-    }
+        true
+    });
     open.pop()
 }
 
