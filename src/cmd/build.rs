@@ -9,8 +9,9 @@
 //!   the same `simulate` / `activity` flags as `bgc`.
 //! - Every model is compiled with one shared target directory (`$BGC_TARGET_DIR`, else
 //!   `target/bgc-models` of the bgc workspace), so the runtime is compiled once.
-//! - The binary is named `<model>-<hash>` after a content hash of the generated code, so
-//!   [`simulator`] reuses a binary whose code has not changed and never runs a stale one.
+//! - The binary is named `<model>-<hash>` after a content hash of the generated code,
+//!   bgc's version and the runtime's sources, so [`simulator`] reuses a binary whose
+//!   inputs have not changed and never runs a stale one.
 //! - Exit codes: 0 built (the binary's path on standard output), 1 the model has errors
 //!   or cargo failed, 2 usage errors.
 
@@ -98,6 +99,36 @@ fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
 /// `crate_dir` is where the crate goes (default `<target>/crates/<bin>`). With `always`
 /// false a binary that already exists for the same generated code is reused without
 /// running cargo.
+/// The runtime crate's manifest and sources, as one text to hash: every file under
+/// `src/`, in path order, with its path.
+fn runtime_fingerprint(runtime: &Path) -> String {
+    fn collect(dir: &Path, files: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                collect(&path, files);
+            } else {
+                files.push(path);
+            }
+        }
+    }
+    let mut files = vec![runtime.join("Cargo.toml")];
+    collect(&runtime.join("src"), &mut files);
+    files.sort();
+    let mut text = String::new();
+    for f in files {
+        text.push_str(&f.display().to_string());
+        text.push('\n');
+        if let Ok(contents) = std::fs::read_to_string(&f) {
+            text.push_str(&contents);
+        }
+    }
+    text
+}
+
 pub fn simulator(
     file: &Path,
     consts: &[(String, f64)],
@@ -120,10 +151,13 @@ pub fn simulator(
         ));
     }
     let model = bgc_codegen::sanitize(&system.info.name).to_lowercase();
+    // The key covers everything the binary is built from: bgc, the generated code and
+    // the runtime's sources (so an edited runtime is never served from a stale binary).
     let hash = content_hash(&format!(
-        "{}\n{}\n{code}",
+        "{}\n{}\n{}\n{code}",
         env!("CARGO_PKG_VERSION"),
-        runtime.display()
+        runtime.display(),
+        runtime_fingerprint(&runtime)
     ));
     let bin_name = format!("{model}-{hash:016x}");
     let target = target_dir();
@@ -285,6 +319,27 @@ mod tests {
         ];
         let out = forward(words.iter().map(|w| w.into()), Path::new("m.bg"));
         assert_eq!(out, ["--set", "k=2", "-o", "out.csv"]);
+    }
+
+    #[test]
+    fn the_runtime_fingerprint_changes_with_any_runtime_source() {
+        let dir = std::env::temp_dir().join(format!("bgc-fingerprint-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("src/solve")).unwrap();
+        std::fs::write(dir.join("Cargo.toml"), "[package]").unwrap();
+        std::fs::write(dir.join("src/lib.rs"), "pub mod solve;").unwrap();
+        std::fs::write(dir.join("src/solve/eqn.rs"), "// one").unwrap();
+        let before = runtime_fingerprint(&dir);
+        assert_eq!(before, runtime_fingerprint(&dir), "deterministic");
+        std::fs::write(dir.join("src/solve/eqn.rs"), "// two").unwrap();
+        let after = runtime_fingerprint(&dir);
+        assert_ne!(before, after, "a nested source edit changes it");
+        std::fs::write(dir.join("Cargo.toml"), "[package]\nname = \"x\"").unwrap();
+        assert_ne!(
+            after,
+            runtime_fingerprint(&dir),
+            "a manifest edit changes it"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
