@@ -575,34 +575,13 @@ fn next(p: Prec) -> Prec {
     }
 }
 
-/// The `Scalar` method of a function (the interpreter's `apply_func`).
+/// The `Scalar` method of a function (the interpreter's `apply_func`): the `.bg` name,
+/// except `pow`, which is `Scalar::powf`. `beam_root`/`beam_shape` are lowered to
+/// `bgc_runtime::beam` calls by `Scope::call` and never looked up here.
 fn scalar_method(f: Func) -> &'static str {
     match f {
-        Func::Sin => "sin",
-        Func::Cos => "cos",
-        Func::Tan => "tan",
-        Func::Asin => "asin",
-        Func::Acos => "acos",
-        Func::Atan => "atan",
-        Func::Atan2 => "atan2",
-        Func::Sinh => "sinh",
-        Func::Cosh => "cosh",
-        Func::Tanh => "tanh",
-        Func::Exp => "exp",
-        Func::Ln => "ln",
-        Func::Log10 => "log10",
-        Func::Sqrt => "sqrt",
-        Func::Abs => "abs",
-        Func::Sign => "sign",
-        Func::Min => "min",
-        Func::Max => "max",
-        Func::Sat => "sat",
         Func::Pow => "powf",
-        Func::Floor => "floor",
-        Func::Ceil => "ceil",
-        // Lowered to `bgc_runtime::beam` calls by `Scope::call`; never looked up here.
-        Func::BeamRoot => "beam_root",
-        Func::BeamShape => "beam_shape",
+        other => other.name(),
     }
 }
 

@@ -25,10 +25,12 @@
 //! ```
 //!
 //! `codegen/example` is a crate that does exactly this (and its tests run the model).
-//! - [`samples`]: small hand-built systems with documented equations, for tests.
+//! - [`samples`]: small hand-built systems with documented equations, for tests
+//!   (re-exported from `bgc_lang::equations::samples`, where the interpreter's tests
+//!   use them too).
 
 pub mod generate;
-pub mod samples;
+pub use bgc_lang::equations::samples;
 
 pub use generate::{generate, sanitize, struct_name};
 

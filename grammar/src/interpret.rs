@@ -557,8 +557,7 @@ thread_local! {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::equations::ir::{BondVars, ConstDef, Origin, ParamDef, StateDef, VarDef, VarKind};
-    use bgc_runtime::{ElementInfo, ElementKind, ParameterInfo, StateInfo, StateKind};
+    use crate::equations::ir::{Origin, VarKind};
 
     fn origin(what: &str) -> Origin {
         Origin {
@@ -573,150 +572,10 @@ mod tests {
         Expr::bin(op, a, b)
     }
 
-    /// Mass-spring-damper driven by a force: `Se force -> 1 v; v -> mass, spring,
-    /// damper`, parameters m, k, c, F (default m * 9.81), constant 1/m.
+    /// The mass-spring-damper of [`crate::equations::samples::msd`]: parameters m, k,
+    /// c, F (default m * 9.81), constant 1/m, initial momentum m / 2.
     fn msd() -> System {
-        let var = |name: &str, kind| VarDef {
-            name: name.into(),
-            kind,
-        };
-        let vars = vec![
-            var("f_mass", VarKind::Flow(1)),          // 0
-            var("f_force", VarKind::Flow(0)),         // 1
-            var("f_spring", VarKind::Flow(2)),        // 2
-            var("f_damper", VarKind::Flow(3)),        // 3
-            var("e_force", VarKind::Effort(0)),       // 4
-            var("e_spring", VarKind::Effort(2)),      // 5
-            var("e_damper", VarKind::Effort(3)),      // 6
-            var("e_mass", VarKind::Effort(1)),        // 7
-            var("dp_mass", VarKind::Derivative(0)),   // 8
-            var("dq_spring", VarKind::Derivative(1)), // 9
-            var("out_x", VarKind::Output(0)),         // 10
-        ];
-        let v = |i| leaf(Leaf::Var(i));
-        let assign = |var, expr| Step::Assign {
-            var,
-            expr,
-            origin: origin("test"),
-        };
-        let steps = vec![
-            assign(
-                0,
-                bin(BinOp::Mul, leaf(Leaf::State(0)), leaf(Leaf::Const(0))),
-            ),
-            assign(1, v(0)),
-            assign(2, v(0)),
-            assign(3, v(0)),
-            assign(4, leaf(Leaf::Param(3))),
-            assign(
-                5,
-                bin(BinOp::Mul, leaf(Leaf::State(1)), leaf(Leaf::Param(1))),
-            ),
-            assign(6, bin(BinOp::Mul, leaf(Leaf::Param(2)), v(3))),
-            assign(7, bin(BinOp::Sub, bin(BinOp::Sub, v(4), v(5)), v(6))),
-            assign(8, v(7)),
-            assign(9, v(2)),
-        ];
-        let names = ["m", "k", "c", "F"];
-        let defaults = [2.0, 50.0, 0.3, 2.0 * 9.81];
-        let info = ModelInfo {
-            name: "msd".into(),
-            initial_condition: bgc_runtime::InitialCondition::Given,
-            states: vec![
-                StateInfo {
-                    name: "mass.p".into(),
-                    kind: StateKind::Momentum,
-                    element: Some(2),
-                },
-                StateInfo {
-                    name: "spring.q".into(),
-                    kind: StateKind::Displacement,
-                    element: Some(3),
-                },
-            ],
-            parameters: names
-                .iter()
-                .zip(defaults)
-                .map(|(n, d)| ParameterInfo {
-                    name: n.to_string(),
-                    default: d,
-                    unit: None,
-                })
-                .collect(),
-            elements: ["force", "v", "mass", "spring", "damper"]
-                .iter()
-                .zip([
-                    ElementKind::Se,
-                    ElementKind::One,
-                    ElementKind::I,
-                    ElementKind::C,
-                    ElementKind::R,
-                ])
-                .map(|(n, kind)| ElementInfo {
-                    name: n.to_string(),
-                    kind,
-                    bonds: vec![],
-                    modulated_by: vec![],
-                })
-                .collect(),
-            bonds: vec![],
-            groups: vec![],
-            outputs: vec!["x".into()],
-        };
-        System {
-            info,
-            params: vec![
-                ParamDef {
-                    default: Expr::Num(2.0),
-                },
-                ParamDef {
-                    default: Expr::Num(50.0),
-                },
-                ParamDef {
-                    default: Expr::Num(0.3),
-                },
-                ParamDef {
-                    default: bin(BinOp::Mul, leaf(Leaf::Param(0)), Expr::Num(9.81)),
-                },
-            ],
-            constants: vec![ConstDef {
-                name: "c_inv_m".into(),
-                expr: bin(BinOp::Div, Expr::Num(1.0), leaf(Leaf::Param(0))),
-            }],
-            states: vec![
-                StateDef {
-                    initial: Expr::Num(0.5),
-                    derivative: 8,
-                    energy: Some(bin(
-                        BinOp::Div,
-                        bin(BinOp::Pow, leaf(Leaf::State(0)), Expr::Num(2.0)),
-                        bin(BinOp::Mul, Expr::Num(2.0), leaf(Leaf::Param(0))),
-                    )),
-                    origin: origin("I mass"),
-                },
-                StateDef {
-                    initial: Expr::Num(0.0),
-                    derivative: 9,
-                    energy: Some(bin(
-                        BinOp::Mul,
-                        bin(BinOp::Mul, Expr::Num(0.5), leaf(Leaf::Param(1))),
-                        bin(BinOp::Pow, leaf(Leaf::State(1)), Expr::Num(2.0)),
-                    )),
-                    origin: origin("C spring"),
-                },
-            ],
-            vars,
-            steps,
-            output_steps: vec![assign(10, leaf(Leaf::State(1)))],
-            bonds: vec![
-                BondVars { effort: 4, flow: 1 },
-                BondVars { effort: 7, flow: 0 },
-                BondVars { effort: 5, flow: 2 },
-                BondVars { effort: 6, flow: 3 },
-            ],
-            outputs: vec![10],
-            tables: vec![],
-        }
+        crate::equations::samples::msd()
     }
 
     #[test]
@@ -729,7 +588,7 @@ mod tests {
         assert_eq!(k3[3], 3.0 * 9.81);
         let mut x0 = [9.0; 2];
         model.initial_state(&k, &mut x0);
-        assert_eq!(x0, [0.5, 0.0]);
+        assert_eq!(x0, [0.5 * 2.0, 0.0]);
 
         let (m, ks, c, f) = (2.0, 40.0, 0.3, 2.0 * 9.81);
         let x = [0.7, -0.2];

@@ -30,6 +30,7 @@ mod build;
 mod display;
 pub mod ir;
 pub mod linear;
+pub mod samples;
 
 pub use build::eval_fixed;
 pub use display::{bond_var_label, format_expr};

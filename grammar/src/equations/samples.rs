@@ -1,14 +1,15 @@
 //! Small systems built by hand (not by the front end), with known state equations, for
-//! tests of the generator, the interpreter and the build-script API.
+//! tests of the consumers of the IR: the interpreter, the generator (`bgc_codegen`
+//! re-exports this module) and the build-script API.
 //!
 //! Each function documents the equations its system encodes, so a test can check both
 //! the generated code and the interpreter against the closed form.
 
-use bgc_lang::equations::ir::{
+use crate::equations::ir::{
     BondVars, ConstDef, IrExpr, Leaf, Origin, ParamDef, StateDef, Step, System, TableData, VarDef,
     VarKind,
 };
-use bgc_lang::expr::{BinOp, Expr, Func};
+use crate::expr::{BinOp, Expr, Func};
 use bgc_runtime::{
     BondInfo, ElementInfo, ElementKind, ModelInfo, ParameterInfo, SignalSource, StateInfo,
     StateKind,
