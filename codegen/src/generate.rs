@@ -1137,9 +1137,13 @@ impl<'a> Gen<'a> {
                     let i = usize_lit(*i);
                     quote!(SignalSource::State(#i))
                 }
-                SignalSource::Bond(i) => {
+                SignalSource::Effort(i) => {
                     let i = usize_lit(*i);
-                    quote!(SignalSource::Bond(#i))
+                    quote!(SignalSource::Effort(#i))
+                }
+                SignalSource::Flow(i) => {
+                    let i = usize_lit(*i);
+                    quote!(SignalSource::Flow(#i))
                 }
             });
             quote!((#n, ElementKind::#kind, &[#(#bonds),*], &[#(#mods),*]))

@@ -317,7 +317,7 @@ fn modulated_by_is_transitive() {
     let q = state(&s, "spring.q");
     assert_eq!(
         s.info.elements[d].modulated_by,
-        vec![SignalSource::State(q), SignalSource::Bond(1)]
+        vec![SignalSource::State(q), SignalSource::Flow(1)]
     );
     assert!(s.info.elements[mass].modulated_by.is_empty());
     assert!(s.info.elements[drag].modulated_by.is_empty());

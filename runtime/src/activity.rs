@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::ModelInfo;
 
+mod causality;
 pub mod condition;
 mod graph;
 pub mod groups;
@@ -139,7 +140,9 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
 
     let c = condition::condition(&g);
     let parts = partition::partition(&g, &c, &mut warnings);
-    let groups = groups::groups(&g, &mut warnings);
+    let causality = causality::check(&g, &c, &parts);
+    let mut groups = groups::groups(&g, &mut warnings);
+    partition::group_removal(&g, &c, &parts, &mut groups);
     let power = power::balance(&g);
     let removed_elements = (0..info.elements.len())
         .filter(|&e| c.removed[e])
@@ -160,6 +163,8 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
         subgraphs: parts.subgraphs,
         signals: parts.signals,
         partitions: parts.partitions,
+        removable_sets: parts.removable_sets,
+        causality,
         groups,
         power,
         warnings,

@@ -180,8 +180,10 @@ impl ElementKind {
 pub enum SignalSource {
     /// A state (index into `states`).
     State(usize),
-    /// The effort or flow of a bond (index into `bonds`).
-    Bond(usize),
+    /// The effort of a bond (index into `bonds`).
+    Effort(usize),
+    /// The flow of a bond (index into `bonds`).
+    Flow(usize),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -720,7 +720,7 @@ fn one_way_modulation_between_separate_power_graphs() {
     let pb = n.state("mb.p", StateKind::Momentum, Some(mb), 0.0);
     let theta = n.state("theta", StateKind::Integral, None, f64::NAN);
     n.modulate(u, SignalSource::State(pa));
-    n.modulate(u, SignalSource::Bond(1)); // a->ma, in A as well
+    n.modulate(u, SignalSource::Flow(1)); // a->ma, in A as well
     let r = n.run();
     assert!(r.conditioned.is_empty());
     assert_eq!(r.partitions.len(), 2);
@@ -729,7 +729,7 @@ fn one_way_modulation_between_separate_power_graphs() {
     assert_eq!(pa_.role, Role::Driving);
     assert_eq!(pb_.role, Role::Driven);
     let carried: Vec<&str> = pb_.incoming.iter().map(|s| s.carries.as_str()).collect();
-    assert_eq!(carried, ["state ma.p", "bond a->ma"]);
+    assert_eq!(carried, ["state ma.p", "bond a->ma.f"]);
     assert!(pb_.incoming.iter().all(|s| s.kind == SignalKind::Modulation
         && s.to_element == "u"
         && s.from_partition == Some(pa_.id)));
@@ -1002,7 +1002,7 @@ fn inconsistent_input_is_reported_not_panicked_on() {
     });
     n.info.elements[0]
         .modulated_by
-        .extend([SignalSource::State(7), SignalSource::Bond(70)]);
+        .extend([SignalSource::State(7), SignalSource::Effort(70)]);
     let r = analyze(
         &n.info,
         &n.measurement(),

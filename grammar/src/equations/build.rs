@@ -581,13 +581,16 @@ fn modulating_sources(b: &Builder, el: ElementId) -> Vec<SignalSource> {
                     }
                     None
                 }
-                Quantity::Effort(bd) | Quantity::Flow(bd) => Some(SignalSource::Bond(bd)),
+                Quantity::Effort(bd) => Some(SignalSource::Effort(bd)),
+                Quantity::Flow(bd) => Some(SignalSource::Flow(bd)),
                 Quantity::State(el) => b.state_of[el].map(SignalSource::State),
                 Quantity::Integral(i) => Some(SignalSource::State(b.n_storage + i)),
                 _ => None,
             };
             let own = match s {
-                Some(SignalSource::Bond(bd)) => g.elements[el].bonds.contains(&bd),
+                Some(SignalSource::Effort(bd) | SignalSource::Flow(bd)) => {
+                    g.elements[el].bonds.contains(&bd)
+                }
                 Some(SignalSource::State(st)) => b.state_of[el] == Some(st),
                 None => true,
             };
@@ -600,8 +603,9 @@ fn modulating_sources(b: &Builder, el: ElementId) -> Vec<SignalSource> {
     }
     // Through integrators too: an integrator's state is what is read, not its rate.
     out.sort_by_key(|s| match *s {
-        SignalSource::State(i) => (0, i),
-        SignalSource::Bond(i) => (1, i),
+        SignalSource::State(i) => (0, i, 0),
+        SignalSource::Effort(i) => (1, i, 0),
+        SignalSource::Flow(i) => (1, i, 1),
     });
     out
 }

@@ -301,7 +301,7 @@ pub fn lever() -> System {
             element("j2", ElementKind::One, vec![3, 4, 5]),
             element("spring", ElementKind::C, vec![4]),
             ElementInfo {
-                modulated_by: vec![SignalSource::Bond(5)],
+                modulated_by: vec![SignalSource::Flow(5)],
                 ..element("friction", ElementKind::R, vec![5])
             },
         ],

@@ -22,6 +22,19 @@
 //!   negligible and the source becomes a trivial driven partition (a removable input).
 //!
 //! Chains without a junction end (e.g. Se -> I, or a ring of 2-ports) are never judged.
+//!
+//! Conditioning also records where each bond's effort and flow are computed in the
+//! conditioned model ([`Conditioning::var_home`]), so that a signal reading `b.e` or
+//! `b.f` starts from the right side of a split. A junction end imposes its common
+//! variable (a 0-junction the effort, a 1-junction the flow) on the chain's bond next
+//! to it, and that variable is carried along the chain (a TF keeps effort as effort, a
+//! GY turns it into flow). So, for a chain inactive at one junction `J`, the variable
+//! `J` imposes stays `J`'s (it is what the new source carries) on every bond of the
+//! chain, and the other one is computed on the far side, by `X` and the new source. For
+//! a chain removed at both ends, each variable comes from the end that imposes it:
+//! from both when both do (a 1-1 bond's flow), from neither when neither does (a 1-1
+//! bond's effort: the bond is gone, nothing computes it). A kept bond's variables are
+//! computed in its own subgraph.
 
 use super::graph::Graph;
 use super::report::{
@@ -47,8 +60,9 @@ pub(super) enum BondFate {
     Kept,
     /// Deleted with its chain.
     Removed,
-    /// Folded into a new source; its variables count as `home`'s.
-    Absorbed { home: usize },
+    /// Folded into a new source (a chain bond between its 2-ports, or the conditioned
+    /// bond next to the inactive junction).
+    Absorbed,
     /// Now joins new source `source` to the element the source feeds.
     SourceBond { source: usize },
 }
@@ -61,6 +75,8 @@ pub(super) struct NewSource {
     pub junction: usize,
     /// `J.e` or `J.f`.
     pub carries: String,
+    /// MSe (true) or MSf.
+    pub imposes_effort: bool,
 }
 
 pub(super) struct Conditioning {
@@ -71,6 +87,44 @@ pub(super) struct Conditioning {
     pub new_sources: Vec<NewSource>,
     /// Per bond.
     pub fate: Vec<BondFate>,
+    /// Per bond, `[effort, flow]`: the elements of the conditioned model whose
+    /// subgraphs compute that variable (see the module documentation). Empty when no
+    /// element does (a removed bond's variable that neither end imposes).
+    pub var_home: Vec<[Vec<usize>; 2]>,
+}
+
+/// Index into [`Conditioning::var_home`]'s pair.
+const EFFORT: usize = 0;
+const FLOW: usize = 1;
+
+/// Marks, along `order` (bonds from junction `j` outwards through the 2-ports `tps`),
+/// the variable `j` imposes as computed by `j`, and when `far` is given the other
+/// variable as computed by `far`.
+fn carry_home(
+    g: &Graph,
+    var_home: &mut [[Vec<usize>; 2]],
+    j: usize,
+    order: &[usize],
+    tps: &[usize],
+    far: Option<usize>,
+) {
+    let mut imposed = match g.junction_kind(j) {
+        Some(JunctionKind::Zero) => EFFORT,
+        _ => FLOW,
+    };
+    for (i, &b) in order.iter().enumerate() {
+        if !var_home[b][imposed].contains(&j) {
+            var_home[b][imposed].push(j);
+        }
+        if let Some(x) = far {
+            var_home[b][1 - imposed] = vec![x];
+        }
+        if let Some(&tp) = tps.get(i) {
+            if matches!(g.kind(tp), ElementKind::GY | ElementKind::MGY) {
+                imposed = 1 - imposed;
+            }
+        }
+    }
 }
 
 fn chains(g: &Graph) -> Vec<Chain> {
@@ -198,6 +252,16 @@ pub(super) fn condition(g: &Graph) -> Conditioning {
         removed: vec![false; ne],
         new_sources: Vec::new(),
         fate: vec![BondFate::Kept; nb],
+        var_home: (0..nb)
+            .map(|b| {
+                let home = if g.valid[b] {
+                    vec![g.info.bonds[b].from]
+                } else {
+                    vec![]
+                };
+                [home.clone(), home]
+            })
+            .collect(),
     };
     for chain in chains(g) {
         let Some(ends) = chain.ends else { continue };
@@ -241,6 +305,13 @@ pub(super) fn condition(g: &Graph) -> Conditioning {
                 for &tp in &chain.two_ports {
                     c.removed[tp] = true;
                 }
+                for &b in &chain.bonds {
+                    c.var_home[b] = [vec![], vec![]];
+                }
+                let reversed: Vec<usize> = chain.bonds.iter().rev().copied().collect();
+                let reversed_tps: Vec<usize> = chain.two_ports.iter().rev().copied().collect();
+                carry_home(g, &mut c.var_home, ends[0], &chain.bonds, &chain.two_ports, None);
+                carry_home(g, &mut c.var_home, ends[1], &reversed, &reversed_tps, None);
                 let elements: Vec<String> = chain
                     .two_ports
                     .iter()
@@ -327,12 +398,13 @@ pub(super) fn condition(g: &Graph) -> Conditioning {
                 let src_index = c.new_sources.len();
                 let name = format!("{source:?}[{}]", g.bond_name(near_bond));
                 for &b in &order {
-                    c.fate[b] = BondFate::Absorbed { home: x };
-                }
-                if near_bond != far_bond {
-                    c.fate[near_bond] = BondFate::Absorbed { home: j };
+                    c.fate[b] = BondFate::Absorbed;
                 }
                 c.fate[far_bond] = BondFate::SourceBond { source: src_index };
+                for &b in &order {
+                    c.var_home[b] = [vec![], vec![]];
+                }
+                carry_home(g, &mut c.var_home, j, &order, &tps, Some(x));
                 let half_arrow = if g.info.bonds[far_bond].to == x {
                     HalfArrow::SourceToElement
                 } else {
@@ -371,6 +443,7 @@ pub(super) fn condition(g: &Graph) -> Conditioning {
                     absorbed: tps.clone(),
                     junction: j,
                     carries: carries.clone(),
+                    imposes_effort: source == SourceKind::MSe,
                 });
                 c.conditioned.push(ConditionedBond {
                     bonds: bond_names(&order),
@@ -406,7 +479,20 @@ fn junction_label(g: &Graph, j: usize) -> String {
     format!("{sym}-junction {}", g.name(j))
 }
 
-/// RA with enough digits to compare against a threshold.
+/// RA with enough digits to compare against a threshold and to tell small ones
+/// apart: four decimals from 0.01 up, three significant digits below (`0.00490`,
+/// `0.000250`), scientific below 1e-4 (`2.50e-5`), and `0` for zero.
 pub(super) fn fmt_ra(ra: f64) -> String {
-    format!("{ra:.4}")
+    let a = ra.abs();
+    if a == 0.0 {
+        "0".to_string()
+    } else if a >= 0.01 || !a.is_finite() {
+        format!("{ra:.4}")
+    } else if a >= 1e-4 {
+        // Three significant digits: 2 after the leading one.
+        let decimals = (2.0 - a.log10().floor()) as usize;
+        format!("{ra:.decimals$}")
+    } else {
+        format!("{ra:.2e}")
+    }
 }

@@ -62,6 +62,12 @@ pub(super) fn groups(g: &Graph, warnings: &mut Vec<String>) -> Vec<GroupActivity
                 below_threshold: best.map(|(r, _, _)| r < g.threshold),
                 boundary,
                 unmeasured,
+                // Filled in once the partitions are known.
+                partitions: vec![],
+                drives: vec![],
+                driven_by: vec![],
+                removable: None,
+                removed_with: vec![],
             }
         })
         .collect()

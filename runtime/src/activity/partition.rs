@@ -21,13 +21,16 @@ use std::collections::BTreeSet;
 
 use super::condition::{BondFate, Conditioning};
 use super::graph::Graph;
-use super::report::{Partition, Role, Signal, SignalKind, Subgraph};
+use super::report::{GroupActivity, Partition, RemovableSet, Role, Signal, SignalKind, Subgraph};
 use crate::model::SignalSource;
 
 pub(super) struct Partitioning {
     pub subgraphs: Vec<Subgraph>,
     pub signals: Vec<Signal>,
     pub partitions: Vec<Partition>,
+    pub removable_sets: Vec<RemovableSet>,
+    /// Per model element, its partition (`None` for a removed element).
+    pub element_partition: Vec<Option<usize>>,
 }
 
 struct UnionFind(Vec<usize>);
@@ -63,7 +66,7 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
             BondFate::SourceBond { source } => {
                 uf.union(ne + source, c.new_sources[source].attached_to)
             }
-            BondFate::Removed | BondFate::Absorbed { .. } => {}
+            BondFate::Removed | BondFate::Absorbed => {}
         }
     }
     for (s, src) in c.new_sources.iter().enumerate() {
@@ -98,16 +101,6 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
         subgraphs[id].new_sources.push(src.name.clone());
     }
 
-    let bond_home = |b: usize| -> Option<usize> {
-        match c.fate[b] {
-            _ if !g.valid[b] => None,
-            BondFate::Kept => Some(g.info.bonds[b].from),
-            BondFate::SourceBond { source } => Some(c.new_sources[source].attached_to),
-            BondFate::Absorbed { home } => Some(home),
-            BondFate::Removed => None,
-        }
-    };
-
     let mut signals: Vec<Signal> = Vec::new();
     let mut push = |s: Signal| {
         if s.from_subgraph != Some(s.to_subgraph) && !signals.contains(&s) {
@@ -131,9 +124,12 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
             continue;
         }
         for m in &el.modulated_by {
-            let (carries, origin) = match *m {
+            let (carries, origins): (String, Vec<usize>) = match *m {
                 SignalSource::State(i) => match g.info.states.get(i) {
-                    Some(st) => (format!("state {}", st.name), st.element.filter(|&x| x < ne)),
+                    Some(st) => (
+                        format!("state {}", st.name),
+                        st.element.filter(|&x| x < ne).into_iter().collect(),
+                    ),
                     None => {
                         warnings.push(format!(
                             "{} is modulated by state {i}, which does not exist; ignored",
@@ -142,28 +138,51 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
                         continue;
                     }
                 },
-                SignalSource::Bond(b) => match g.info.bonds.get(b) {
-                    Some(bond) => (format!("bond {}", bond.name), bond_home(b)),
-                    None => {
-                        warnings.push(format!(
-                            "{} is modulated by bond {b}, which does not exist; ignored",
-                            el.name
-                        ));
-                        continue;
+                SignalSource::Effort(b) | SignalSource::Flow(b) => {
+                    let (var, which) = match *m {
+                        SignalSource::Effort(_) => ("e", 0),
+                        _ => ("f", 1),
+                    };
+                    match g.info.bonds.get(b) {
+                        // Where the conditioned model computes that variable.
+                        Some(bond) => (
+                            format!("bond {}.{var}", bond.name),
+                            c.var_home[b][which].clone(),
+                        ),
+                        None => {
+                            warnings.push(format!(
+                                "{} is modulated by bond {b}, which does not exist; ignored",
+                                el.name
+                            ));
+                            continue;
+                        }
                     }
-                },
+                }
             };
-            let origin = origin.filter(|&o| !c.removed[o]);
-            push(Signal {
-                kind: SignalKind::Modulation,
-                carries,
-                from_element: origin.map(|o| g.name(o).to_string()),
-                to_element: el.name.clone(),
-                from_subgraph: origin.map(|o| sub_of[o]),
-                to_subgraph: sub_of[e],
-                from_partition: None,
-                to_partition: 0,
-            });
+            let origins: Vec<Option<usize>> = {
+                let kept: Vec<Option<usize>> = origins
+                    .into_iter()
+                    .filter(|&o| !c.removed[o])
+                    .map(Some)
+                    .collect();
+                if kept.is_empty() {
+                    vec![None]
+                } else {
+                    kept
+                }
+            };
+            for origin in origins {
+                push(Signal {
+                    kind: SignalKind::Modulation,
+                    carries: carries.clone(),
+                    from_element: origin.map(|o| g.name(o).to_string()),
+                    to_element: el.name.clone(),
+                    from_subgraph: origin.map(|o| sub_of[o]),
+                    to_subgraph: sub_of[e],
+                    from_partition: None,
+                    to_partition: 0,
+                });
+            }
         }
     }
 
@@ -212,6 +231,7 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
             driven_by: vec![],
             incoming: vec![],
             outgoing: vec![],
+            merge_signals: vec![],
         });
     }
     // Elements in element order across the partition's subgraphs.
@@ -241,6 +261,9 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
         }
     }
     for p in &mut partitions {
+        p.merge_signals = merge_cycles(&p.subgraphs, &signals);
+    }
+    for p in &mut partitions {
         let drives: BTreeSet<usize> = p.outgoing.iter().map(|s| s.to_partition).collect();
         let driven_by: BTreeSet<usize> =
             p.incoming.iter().filter_map(|s| s.from_partition).collect();
@@ -254,9 +277,180 @@ pub(super) fn partition(g: &Graph, c: &Conditioning, warnings: &mut Vec<String>)
         p.driven_by = driven_by.into_iter().collect();
     }
 
+    let removable_sets = removable_sets(&partitions);
+    let element_partition = (0..ne)
+        .map(|e| (!c.removed[e]).then(|| part_of[sub_of[e]]))
+        .collect();
     Partitioning {
         subgraphs,
         signals,
         partitions,
+        removable_sets,
+        element_partition,
+    }
+}
+
+/// The signals that make `members` (subgraphs) one partition: for each member after
+/// the first that no earlier cycle went through, a shortest signal path from the first
+/// member to it and one back. Every signal listed runs between two members.
+fn merge_cycles(members: &[usize], signals: &[Signal]) -> Vec<Signal> {
+    let Some(&first) = members.first() else {
+        return vec![];
+    };
+    let inside: Vec<&Signal> = signals
+        .iter()
+        .filter(|s| {
+            s.from_subgraph.is_some_and(|f| members.contains(&f))
+                && members.contains(&s.to_subgraph)
+        })
+        .collect();
+    // Shortest path from `a` to `b` over `inside`, as signal indices.
+    let path = |a: usize, b: usize| -> Vec<usize> {
+        let mut via: std::collections::BTreeMap<usize, usize> = Default::default();
+        let mut queue = std::collections::VecDeque::from([a]);
+        let mut seen = BTreeSet::from([a]);
+        while let Some(v) = queue.pop_front() {
+            if v == b {
+                break;
+            }
+            for (i, s) in inside.iter().enumerate() {
+                if s.from_subgraph == Some(v) && seen.insert(s.to_subgraph) {
+                    via.insert(s.to_subgraph, i);
+                    queue.push_back(s.to_subgraph);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        let mut v = b;
+        while v != a {
+            let Some(&i) = via.get(&v) else { break };
+            out.push(i);
+            v = inside[i].from_subgraph.unwrap_or(a);
+        }
+        out.reverse();
+        out
+    };
+    let mut covered = BTreeSet::from([first]);
+    let mut used: Vec<usize> = Vec::new();
+    for &m in &members[1..] {
+        if covered.contains(&m) {
+            continue;
+        }
+        for i in path(first, m).into_iter().chain(path(m, first)) {
+            covered.insert(inside[i].to_subgraph);
+            if !used.contains(&i) {
+                used.push(i);
+            }
+        }
+    }
+    used.into_iter().map(|i| inside[i].clone()).collect()
+}
+
+/// For every partition that is driving and driven: it together with every partition
+/// that it alone drives, directly or through others of the set (a partition joins when
+/// all its drivers are in the set already). The set can be removed as a whole when no
+/// signal leaves it.
+fn removable_sets(partitions: &[Partition]) -> Vec<RemovableSet> {
+    partitions
+        .iter()
+        .filter(|p| p.role == Role::DrivingAndDriven)
+        .map(|head| {
+            let c = Closure::of(partitions, [head.id]);
+            RemovableSet {
+                partition: head.id,
+                partitions: c.set.iter().copied().collect(),
+                elements: c
+                    .set
+                    .iter()
+                    .flat_map(|&i| partitions[i].elements.iter().cloned())
+                    .collect(),
+                removable: c.drives.is_empty(),
+                drives: c.drives,
+                driven_by: c.driven_by,
+            }
+        })
+        .collect()
+}
+
+/// A set of partitions grown by everything it alone drives, with its signals across
+/// its border.
+pub(super) struct Closure {
+    pub set: BTreeSet<usize>,
+    /// Partitions outside the set that it sends signals to.
+    pub drives: Vec<usize>,
+    /// Partitions outside the set that send it signals.
+    pub driven_by: Vec<usize>,
+}
+
+impl Closure {
+    pub fn of(partitions: &[Partition], seed: impl IntoIterator<Item = usize>) -> Closure {
+        let mut set: BTreeSet<usize> = seed.into_iter().collect();
+        loop {
+            let joining: Vec<usize> = partitions
+                .iter()
+                .filter(|q| {
+                    !set.contains(&q.id)
+                        && !q.driven_by.is_empty()
+                        && q.driven_by.iter().all(|d| set.contains(d))
+                })
+                .map(|q| q.id)
+                .collect();
+            if joining.is_empty() {
+                break;
+            }
+            set.extend(joining);
+        }
+        let outside = |ids: &mut dyn Iterator<Item = usize>| -> Vec<usize> {
+            ids.filter(|i| !set.contains(i))
+                .collect::<BTreeSet<usize>>()
+                .into_iter()
+                .collect()
+        };
+        let drives = outside(&mut set.iter().flat_map(|&i| partitions[i].drives.clone()));
+        let driven_by = outside(&mut set.iter().flat_map(|&i| partitions[i].driven_by.clone()));
+        Closure {
+            set,
+            drives,
+            driven_by,
+        }
+    }
+}
+
+/// Whether each model group can be removed as a whole: the partitions holding its
+/// elements, with everything they alone drive, are driven from outside and drive
+/// nothing outside.
+pub(super) fn group_removal(
+    g: &Graph,
+    c: &Conditioning,
+    parts: &Partitioning,
+    groups: &mut [GroupActivity],
+) {
+    for (group, info) in groups.iter_mut().zip(&g.info.groups) {
+        let seed: BTreeSet<usize> = info
+            .elements
+            .iter()
+            .filter(|&&e| e < c.removed.len() && !c.removed[e])
+            .filter_map(|&e| parts.element_partition[e])
+            .collect();
+        if seed.is_empty() {
+            continue;
+        }
+        let member: BTreeSet<&str> = info
+            .elements
+            .iter()
+            .filter_map(|&e| g.info.elements.get(e).map(|el| el.name.as_str()))
+            .collect();
+        let closure = Closure::of(&parts.partitions, seed);
+        group.removable = Some(closure.drives.is_empty() && !closure.driven_by.is_empty());
+        group.removed_with = closure
+            .set
+            .iter()
+            .flat_map(|&i| parts.partitions[i].elements.iter())
+            .filter(|e| !member.contains(e.as_str()))
+            .cloned()
+            .collect();
+        group.partitions = closure.set.into_iter().collect();
+        group.drives = closure.drives;
+        group.driven_by = closure.driven_by;
     }
 }

@@ -1,12 +1,25 @@
 //! The readable form of an [`ActivityReport`]: one section per part of the analysis,
-//! fixed-width columns, numbers in scientific notation (RA with four decimals).
+//! fixed-width columns, numbers in scientific notation (RA with four decimals, small
+//! ones with three significant digits: [`fmt_ra`]).
 
 use std::fmt::Write;
 
-use super::report::{ActivityReport, Scenario};
+use super::condition::fmt_ra;
+use super::report::{ActivityReport, Scenario, Signal};
 
 fn sci(v: f64) -> String {
     format!("{v:.4e}")
+}
+
+/// `S0 -> S1 by bond nb.e (to fb)`.
+fn merge_step(sig: &Signal) -> String {
+    let from = sig
+        .from_subgraph
+        .map_or_else(|| "outside".to_string(), |f| format!("S{f}"));
+    format!(
+        "{from} -> S{} by {} to {}",
+        sig.to_subgraph, sig.carries, sig.to_element
+    )
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -79,11 +92,11 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
         for b in &j.bonds {
             writeln!(
                 s,
-                "    {:<w$}  to {:<wo$}  A {}  RA {:.4}{}",
+                "    {:<w$}  to {:<wo$}  A {}  RA {}{}",
                 b.bond,
                 b.other_end,
                 sci(b.activity),
-                b.ra,
+                fmt_ra(b.ra),
                 if b.inactive { "  inactive" } else { "" }
             )?;
         }
@@ -105,8 +118,11 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
     for k in &r.not_conditioned {
         writeln!(
             s,
-            "- kept {} (RA {:.4} at {}): {}",
-            k.bond, k.ra, k.junction, k.reason
+            "- kept {} (RA {} at {}): {}",
+            k.bond,
+            fmt_ra(k.ra),
+            k.junction,
+            k.reason
         )?;
     }
     if !r.removed_elements.is_empty() {
@@ -140,6 +156,72 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
                 .map_or_else(|| "outside".to_string(), |f| format!("P{f}"));
             writeln!(s, "    <- {from}: {} to {}", sig.carries, sig.to_element)?;
         }
+        if !p.merge_signals.is_empty() {
+            let cycle: Vec<String> = p.merge_signals.iter().map(merge_step).collect();
+            writeln!(
+                s,
+                "    one partition because signals run both ways: {}",
+                cycle.join("; ")
+            )?;
+        }
+    }
+
+    writeln!(s, "\n== Removable together ==")?;
+    if r.removable_sets.is_empty() {
+        writeln!(s, "none: no partition is both driving and driven")?;
+    }
+    for set in &r.removable_sets {
+        let ids = |v: &[usize]| -> String {
+            v.iter()
+                .map(|i| format!("P{i}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let verdict = if set.removable {
+            format!(
+                "removable as a whole (driven by {}, drives nothing outside)",
+                ids(&set.driven_by)
+            )
+        } else {
+            format!(
+                "not removable as a whole: it also drives {}",
+                ids(&set.drives)
+            )
+        };
+        writeln!(
+            s,
+            "P{} with what it alone drives [{}]: {verdict}",
+            set.partition,
+            ids(&set.partitions)
+        )?;
+    }
+
+    writeln!(s, "\n== Causality of the conditioned model ==")?;
+    let c = &r.causality;
+    if c.issues.is_empty() {
+        writeln!(
+            s,
+            "every storage element stays in integral causality; no conflict, no algebraic loop"
+        )?;
+    } else {
+        writeln!(
+            s,
+            "{}",
+            match (c.integral, c.integral_after_removal) {
+                (true, _) => "integral causality throughout (algebraic loops below)",
+                (false, true) =>
+                    "integral causality in the partitions the split keeps; the removed ones lose it",
+                (false, false) => "the partitions the split keeps lose integral causality",
+            }
+        )?;
+    }
+    for i in &c.issues {
+        let place = match (i.partition, i.removed_by_split) {
+            (Some(p), true) => format!(" [P{p}, removed by the split]"),
+            (Some(p), false) => format!(" [P{p}, kept]"),
+            (None, _) => String::new(),
+        };
+        writeln!(s, "- {}{place}", i.description)?;
     }
 
     writeln!(s, "\n== Groups ==")?;
@@ -150,9 +232,9 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
         match (g.max_ra, &g.bond, &g.junction, g.below_threshold) {
             (Some(ra), Some(b), Some(j), Some(below)) => writeln!(
                 s,
-                "{}: max RA {:.4} on {} at {}: {}",
+                "{}: max RA {} on {} at {}: {}",
                 g.group,
-                ra,
+                fmt_ra(ra),
                 b,
                 j,
                 if below {
@@ -174,6 +256,35 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
         }
         if !g.unmeasured.is_empty() {
             writeln!(s, "    unmeasured: {}", g.unmeasured.join(", "))?;
+        }
+        let parts: Vec<String> = g.partitions.iter().map(|p| format!("P{p}")).collect();
+        match g.removable {
+            Some(true) => {
+                writeln!(
+                    s,
+                    "    removable as a whole: {} driven only from outside, driving nothing outside",
+                    parts.join(", ")
+                )?;
+                if !g.removed_with.is_empty() {
+                    writeln!(s, "    removed with it: {}", g.removed_with.join(", "))?;
+                }
+            }
+            Some(false) if !g.drives.is_empty() => writeln!(
+                s,
+                "    not removable as a whole: {} also drive {}",
+                parts.join(", "),
+                g.drives
+                    .iter()
+                    .map(|p| format!("P{p}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )?,
+            Some(false) => writeln!(
+                s,
+                "    not removable as a whole: {} driven by no other partition",
+                parts.join(", ")
+            )?,
+            None => {}
         }
     }
 

@@ -37,6 +37,10 @@ pub struct ActivityReport {
     pub signals: Vec<Signal>,
     /// Subgraphs grouped so that signals between partitions run one way only.
     pub partitions: Vec<Partition>,
+    /// Each partition that is driving and driven, with everything it alone drives.
+    pub removable_sets: Vec<RemovableSet>,
+    /// Causality of the conditioned model.
+    pub causality: ConditionedCausality,
     /// For each named group, the maximum RA of its boundary bonds.
     pub groups: Vec<GroupActivity>,
     pub power: PowerBalance,
@@ -303,6 +307,69 @@ pub struct Partition {
     pub incoming: Vec<Signal>,
     /// Signals to other partitions.
     pub outgoing: Vec<Signal>,
+    /// Why its subgraphs are one partition: signals between them that close a cycle
+    /// through each of them (empty for a partition of one subgraph).
+    pub merge_signals: Vec<Signal>,
+}
+
+/// The causal assignment of the conditioned model (every partition with its new
+/// sources, without the removed and absorbed parts).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConditionedCausality {
+    /// No storage element in derivative causality and no conflict anywhere.
+    pub integral: bool,
+    /// The same, counting only the partitions the split keeps (not driven, not in a
+    /// removable set).
+    pub integral_after_removal: bool,
+    /// Everything found, storage in derivative causality first, in element order.
+    pub issues: Vec<CausalityIssue>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CausalityIssueKind {
+    /// A storage element whose state others fix (I given its flow, C its effort).
+    Derivative,
+    /// Two inputs impose the same variable (a junction, 2-port or source forced
+    /// against its causality): no causal form exists.
+    Conflict,
+    /// A resistor whose causality no source or storage fixes: an algebraic loop.
+    AlgebraicLoop,
+    /// A bond no element decides: a loop of the junction structure.
+    JunctionLoop,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CausalityIssue {
+    pub kind: CausalityIssueKind,
+    /// The element concerned (a model element or a new source's name).
+    pub element: String,
+    /// Its partition; `None` only for inconsistent input.
+    pub partition: Option<usize>,
+    /// That partition is one the split removes (driven, or in a removable set).
+    pub removed_by_split: bool,
+    /// The bonds involved (model names).
+    pub bonds: Vec<String>,
+    /// One readable line.
+    pub description: String,
+}
+
+/// A partition that is driving and driven, together with every partition it alone
+/// drives (directly or through others of the set).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RemovableSet {
+    /// The partition the set starts from.
+    pub partition: usize,
+    /// Every partition of the set, that one included, in id order.
+    pub partitions: Vec<usize>,
+    /// Model elements of the set.
+    pub elements: Vec<String>,
+    /// Partitions outside the set that drive it.
+    pub driven_by: Vec<usize>,
+    /// Partitions outside the set that it drives (each also has a driver outside).
+    pub drives: Vec<usize>,
+    /// `drives` is empty: the set is driven as a whole and can be removed together.
+    pub removable: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -324,6 +391,18 @@ pub struct GroupActivity {
     pub boundary: Vec<JudgedEnd>,
     /// Boundary bonds whose outside end is not a junction (no RA there).
     pub unmeasured: Vec<String>,
+    /// The partitions holding its elements, with every partition they alone drive.
+    pub partitions: Vec<usize>,
+    /// Partitions outside those that they send signals to.
+    pub drives: Vec<usize>,
+    /// Partitions outside those that send them signals.
+    pub driven_by: Vec<usize>,
+    /// Whether those partitions can be removed as a whole: they are driven from
+    /// outside and drive nothing outside. `None` when no element of the group is in
+    /// any partition (an empty group, or only removed elements).
+    pub removable: Option<bool>,
+    /// Elements outside the group that would go with it (in those partitions).
+    pub removed_with: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
