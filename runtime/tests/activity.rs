@@ -1064,6 +1064,25 @@ fn everything() -> (Net, ActivityReport) {
     let fp = n.info.element_index("fP").unwrap();
     n.bond(fp, lone, 0.0);
     n.group("lone", &[lone]);
+    // Two power graphs that modulate each other (one partition, with its merge
+    // signals), driving a third that drives a fourth (a removable set).
+    let mut tank = |n: &mut Net, name: &str| {
+        let u = n.el(&format!("u_{name}"), MSe);
+        let j = n.el(&format!("j_{name}"), One);
+        let m = n.el(&format!("m_{name}"), I);
+        n.bond(u, j, 1.0);
+        n.bond(j, m, 1.0);
+        let s = n.state(&format!("m_{name}.p"), StateKind::Momentum, Some(m), 0.0);
+        (u, s)
+    };
+    let (ux, sx) = tank(&mut n, "x");
+    let (uy, sy) = tank(&mut n, "y");
+    let (uz, sz) = tank(&mut n, "z");
+    let (uw, _) = tank(&mut n, "w");
+    n.modulate(ux, SignalSource::State(sy));
+    n.modulate(uy, SignalSource::State(sx));
+    n.modulate(uz, SignalSource::Flow(1));
+    n.modulate(uw, SignalSource::State(sz));
     let mut m = n.measurement();
     m.stored_energy_change.push(0.0); // one entry too many: a warning
     let r = analyze(&n.info, &m, &AnalysisOptions::default());
@@ -1115,4 +1134,313 @@ fn snapshot_of_a_small_report() {
 fn snapshot_of_the_full_report() {
     let (_, r) = everything();
     insta::assert_snapshot!("everything_text", r.render_text());
+}
+
+/// A separate power graph `u -> w: mw` whose source `u` reads `reads`, to see where
+/// a bond variable's signal starts.
+fn reader(n: &mut Net, reads: SignalSource) -> usize {
+    let u = n.el("u", MSe);
+    let w = n.el("w", One);
+    let mw = n.el("mw", I);
+    n.bond(u, w, 1.0);
+    n.bond(w, mw, 1.0);
+    n.modulate(u, reads);
+    u
+}
+
+/// The origins (`from_element`) of the signals that reach `to`.
+fn origins(r: &ActivityReport, to: &str) -> Vec<Option<String>> {
+    r.signals
+        .iter()
+        .filter(|s| s.to_element == to)
+        .map(|s| s.from_element.clone())
+        .collect()
+}
+
+#[test]
+fn a_bond_variable_is_read_where_the_conditioned_model_computes_it() {
+    // v1->c (bond 3) is inactive at the 1-junction v1 only: c gets MSf = v1.f. The
+    // bond's flow stays v1's; its effort is now c's (the far side). In both half-arrow
+    // directions.
+    for reversed in [false, true] {
+        for (read, from) in [
+            (SignalSource::Flow(3), "v1"),
+            (SignalSource::Effort(3), "c"),
+        ] {
+            let mut n = two_oscillators(0.5, reversed);
+            reader(&mut n, read);
+            let r = n.run();
+            assert_eq!(
+                origins(&r, "u"),
+                [Some(from.to_string())],
+                "{read:?}, reversed {reversed}"
+            );
+            let from_partition = partition_of(&r, from).id;
+            assert_eq!(partition_of(&r, "mw").driven_by, vec![from_partition]);
+        }
+    }
+}
+
+#[test]
+fn a_gyrator_on_a_conditioned_chain_swaps_which_variable_stays_with_the_junction() {
+    // v1 (1) -b1-> GY g -b2-> c (0), inactive at v1 only: v1 imposes b1's flow, the GY
+    // turns it into b2's effort (the new source is an MSe = g.r * v1.f on c). So b1.f
+    // and b2.e come from v1, b1.e and b2.f from c.
+    let build = || {
+        let mut n = Net::new("gyrator_chain");
+        let f = n.el("F", Se);
+        let v1 = n.el("v1", One);
+        let m1 = n.el("m1", I);
+        let g = n.el("g", GY);
+        let c = n.el("c", Zero);
+        let kc = n.el("kc", C);
+        n.bond(f, v1, 100.0);
+        n.bond(v1, m1, 100.0);
+        n.bond(v1, g, 0.5); // 2
+        n.bond(g, c, 0.5); // 3
+        n.bond(c, kc, 0.5);
+        n
+    };
+    for (read, from) in [
+        (SignalSource::Flow(2), "v1"),
+        (SignalSource::Effort(3), "v1"),
+        (SignalSource::Effort(2), "c"),
+        (SignalSource::Flow(3), "c"),
+    ] {
+        let mut n = build();
+        reader(&mut n, read);
+        let r = n.run();
+        let (_, rep) = only_source(&r);
+        let Replacement::ModulatedSource { source, value, .. } = rep else {
+            panic!("{rep:?}")
+        };
+        assert_eq!((*source, value.as_str()), (SourceKind::MSe, "g.r * v1.f"));
+        assert_eq!(origins(&r, "u"), [Some(from.to_string())], "{read:?}");
+    }
+}
+
+#[test]
+fn a_removed_bond_variable_comes_from_the_ends_that_impose_it() {
+    // a (1) -- b (1), inactive at both ends: removed. Its flow was both junctions'
+    // common flow: a signal from each side. Its effort is imposed by neither end:
+    // nothing computes it any more, the signal has no origin.
+    let build = || {
+        let mut n = Net::new("removed_bond");
+        let fa = n.el("Fa", Se);
+        let a = n.el("a", One);
+        let ma = n.el("ma", I);
+        let fb = n.el("Fb", Se);
+        let b = n.el("b", One);
+        let mb = n.el("mb", I);
+        n.bond(fa, a, 10.0);
+        n.bond(a, ma, 10.0);
+        n.bond(fb, b, 10.0);
+        n.bond(b, mb, 10.0);
+        n.bond(a, b, 0.01); // 4
+        n
+    };
+    let mut n = build();
+    reader(&mut n, SignalSource::Flow(4));
+    let r = n.run();
+    assert!(matches!(
+        r.conditioned[0].replacement,
+        Replacement::Removed { .. }
+    ));
+    assert_eq!(
+        origins(&r, "u"),
+        [Some("a".to_string()), Some("b".to_string())]
+    );
+    let driven = partition_of(&r, "mw");
+    assert_eq!(driven.role, Role::Driven);
+    assert_eq!(driven.driven_by.len(), 2);
+
+    let mut n = build();
+    reader(&mut n, SignalSource::Effort(4));
+    let r = n.run();
+    assert_eq!(origins(&r, "u"), [None]);
+    assert_eq!(partition_of(&r, "mw").role, Role::Isolated);
+}
+
+#[test]
+fn a_merged_partition_lists_the_signal_cycle_that_joins_it() {
+    // A (F -> a: ma) and B (u -> b: mb): u reads ma.p, F reads mb.p.
+    let mut n = Net::new("cycle");
+    let f = n.el("F", Se);
+    let a = n.el("a", One);
+    let ma = n.el("ma", I);
+    let u = n.el("u", MSe);
+    let b = n.el("b", One);
+    let mb = n.el("mb", I);
+    n.bond(f, a, 1.0);
+    n.bond(a, ma, 1.0);
+    n.bond(u, b, 1.0);
+    n.bond(b, mb, 1.0);
+    let pa = n.state("ma.p", StateKind::Momentum, Some(ma), 0.0);
+    let pb = n.state("mb.p", StateKind::Momentum, Some(mb), 0.0);
+    n.modulate(u, SignalSource::State(pa));
+    n.modulate(f, SignalSource::State(pb));
+    let r = n.run();
+    assert_eq!(r.partitions.len(), 1);
+    let cycle: Vec<(Option<usize>, usize, &str, &str)> = r.partitions[0]
+        .merge_signals
+        .iter()
+        .map(|s| {
+            (
+                s.from_subgraph,
+                s.to_subgraph,
+                s.carries.as_str(),
+                s.to_element.as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        cycle,
+        [(Some(0), 1, "state ma.p", "u"), (Some(1), 0, "state mb.p", "F")]
+    );
+    assert!(r.render_text().contains(
+        "one partition because signals run both ways: S0 -> S1 by state ma.p to u; S1 -> S0 by state mb.p to F"
+    ));
+    // A partition of one subgraph has no merge to explain.
+    let r = two_oscillators(0.5, false).run();
+    assert!(r.partitions.iter().all(|p| p.merge_signals.is_empty()));
+}
+
+#[test]
+fn removable_together_sets_take_what_a_partition_alone_drives() {
+    // A drives B (weak junction bond), B drives C (modulation by m2.p): B with C is
+    // removable as a whole. When A drives C as well, C still has all its drivers in
+    // {A, B} only from B's point of view if A is in the set: it is not, so B's set is
+    // {B} and it drives C, which A also drives: not removable.
+    let build = |a_drives_c: bool| {
+        let mut n = two_oscillators(0.5, false);
+        let m1 = n.info.element_index("m1").unwrap();
+        let m2 = n.info.element_index("m2").unwrap();
+        let p1 = n.state("m1.p", StateKind::Momentum, Some(m1), 0.0);
+        let p2 = n.state("m2.p", StateKind::Momentum, Some(m2), 0.0);
+        let u = n.el("u", MSf);
+        let w = n.el("w", Zero);
+        let kw = n.el("kw", C);
+        n.bond(u, w, 1.0);
+        n.bond(w, kw, 1.0);
+        n.modulate(u, SignalSource::State(p2));
+        if a_drives_c {
+            n.modulate(u, SignalSource::State(p1));
+        }
+        n.group("small", &[m2]);
+        n.run()
+    };
+    let r = build(false);
+    let (a, b, c) = (
+        partition_of(&r, "m1").id,
+        partition_of(&r, "m2").id,
+        partition_of(&r, "kw").id,
+    );
+    assert_eq!(r.removable_sets.len(), 1);
+    let set = &r.removable_sets[0];
+    assert_eq!(set.partition, b);
+    assert_eq!(set.partitions, vec![b, c]);
+    assert_eq!(set.driven_by, vec![a]);
+    assert!(set.drives.is_empty() && set.removable);
+    let g = &r.groups[0];
+    assert_eq!(g.removable, Some(true));
+    assert_eq!(g.partitions, vec![b, c]);
+    assert!(g.removed_with.contains(&"kw".to_string()), "{g:?}");
+    let text = r.render_text();
+    assert!(
+        text.contains(&format!(
+            "P{b} with what it alone drives [P{b}, P{c}]: removable as a whole (driven by P{a}, drives nothing outside)"
+        )),
+        "{text}"
+    );
+
+    let r = build(true);
+    let (b, c) = (partition_of(&r, "m2").id, partition_of(&r, "kw").id);
+    let set = &r.removable_sets[0];
+    assert_eq!(set.partitions, vec![b]);
+    assert_eq!(set.drives, vec![c]);
+    assert!(!set.removable);
+    assert_eq!(r.groups[0].removable, Some(false));
+    assert!(r
+        .render_text()
+        .contains(&format!("not removable as a whole: it also drives P{c}")));
+}
+
+#[test]
+fn small_relative_activities_print_with_significant_digits() {
+    let mut n = Net::new("small");
+    let f = n.el("F", Se);
+    let v = n.el("v", One);
+    let m = n.el("m", I);
+    let r1 = n.el("r1", R);
+    let r2 = n.el("r2", R);
+    n.bond(f, v, 1.0);
+    n.bond(v, m, 1.0);
+    n.bond(v, r1, 2.5e-5);
+    n.bond(v, r2, 4.9e-3);
+    let text = n.run().render_text();
+    assert!(text.contains("RA 2.50e-5  inactive"), "{text}");
+    assert!(text.contains("RA 0.00490  inactive"), "{text}");
+    assert!(text.contains("(RA 2.50e-5)"), "{text}");
+    assert!(!text.contains("RA 0.0000"), "{text}");
+}
+
+#[test]
+fn causality_of_the_conditioned_model_finds_conflicts_and_algebraic_loops() {
+    use bgc_runtime::activity::CausalityIssueKind;
+    // Two flow sources on one 1-junction: over-determined whatever the split.
+    let mut n = Net::new("two_flows");
+    let s1 = n.el("S1", Sf);
+    let s2 = n.el("S2", Sf);
+    let v = n.el("v", One);
+    let m = n.el("m", I);
+    n.bond(s1, v, 1.0);
+    n.bond(s2, v, 1.0);
+    n.bond(v, m, 1.0);
+    let r = n.run();
+    let kinds: Vec<(CausalityIssueKind, &str)> = r
+        .causality
+        .issues
+        .iter()
+        .map(|i| (i.kind, i.element.as_str()))
+        .collect();
+    // The I takes the flow the first imposes (derivative); the second source is
+    // forced against its causality.
+    assert_eq!(
+        kinds,
+        [
+            (CausalityIssueKind::Derivative, "m"),
+            (CausalityIssueKind::Conflict, "S2")
+        ]
+    );
+    assert_eq!(r.causality.issues[1].bonds, ["S2->v"]);
+    assert!(!r.causality.integral && !r.causality.integral_after_removal);
+
+    // Se -> 1 a (R1) -> 0 b (R2, R3): no storage, R1's causality is chosen, R2 and R3
+    // follow: one algebraic loop, through R1.
+    let mut n = Net::new("resistive");
+    let se = n.el("E", Se);
+    let a = n.el("a", One);
+    let ra = n.el("R1", R);
+    let b = n.el("b", Zero);
+    let rb = n.el("R2", R);
+    let rc = n.el("R3", R);
+    n.bond(se, a, 1.0);
+    n.bond(a, ra, 1.0);
+    n.bond(a, b, 1.0);
+    n.bond(b, rb, 1.0);
+    n.bond(b, rc, 1.0);
+    let r = n.run();
+    let kinds: Vec<(CausalityIssueKind, &str)> = r
+        .causality
+        .issues
+        .iter()
+        .map(|i| (i.kind, i.element.as_str()))
+        .collect();
+    assert_eq!(kinds, [(CausalityIssueKind::AlgebraicLoop, "R1")]);
+    assert!(r.causality.integral);
+
+    // Integral throughout: nothing reported.
+    let r = two_oscillators(0.5, false).run();
+    assert!(r.causality.issues.is_empty(), "{:?}", r.causality.issues);
+    assert!(r.causality.integral);
 }
