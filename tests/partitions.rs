@@ -66,7 +66,10 @@ fn same_ras(a: &ActivityReport, b: &ActivityReport) {
     let (fa, fb) = (flat(a), flat(b));
     assert_eq!(fa.len(), fb.len());
     for (x, y) in fa.iter().zip(&fb) {
-        assert!((x - y).abs() <= 1e-4 * x.abs().max(1e-3), "{fa:?} vs {fb:?}");
+        assert!(
+            (x - y).abs() <= 1e-4 * x.abs().max(1e-3),
+            "{fa:?} vs {fb:?}"
+        );
     }
 }
 

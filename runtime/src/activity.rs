@@ -11,9 +11,14 @@
 //!    reports RA 1 and judges nothing inactive);
 //! 3. conditioning of the bonds with `RA < threshold` ([`condition`] documents the
 //!    rules, including sources);
-//! 4. subgraphs, signals and partitions with their roles ([`partition`]);
-//! 5. each group's maximum boundary RA measured outside the group ([`groups`]);
-//! 6. the power balance ([`power`]).
+//! 4. subgraphs, signals and partitions with their roles, why merged partitions
+//!    merged, and the sets of partitions removable together ([`partition`]);
+//! 5. the causal assignment of the conditioned model: what would be in derivative
+//!    causality, which constraint would conflict, where algebraic loops run
+//!    (`causality`);
+//! 6. each group's maximum boundary RA measured outside the group ([`groups`]), and
+//!    whether the group can be removed as a whole;
+//! 7. the power balance ([`power`]).
 //!
 //! Guarantees: `analyze` never panics on inconsistent input (wrong lengths, non-finite
 //! numbers, dangling indices): it works around it and says so in

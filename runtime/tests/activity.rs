@@ -1066,7 +1066,7 @@ fn everything() -> (Net, ActivityReport) {
     n.group("lone", &[lone]);
     // Two power graphs that modulate each other (one partition, with its merge
     // signals), driving a third that drives a fourth (a removable set).
-    let mut tank = |n: &mut Net, name: &str| {
+    let tank = |n: &mut Net, name: &str| {
         let u = n.el(&format!("u_{name}"), MSe);
         let j = n.el(&format!("j_{name}"), One);
         let m = n.el(&format!("m_{name}"), I);
@@ -1295,7 +1295,10 @@ fn a_merged_partition_lists_the_signal_cycle_that_joins_it() {
         .collect();
     assert_eq!(
         cycle,
-        [(Some(0), 1, "state ma.p", "u"), (Some(1), 0, "state mb.p", "F")]
+        [
+            (Some(0), 1, "state ma.p", "u"),
+            (Some(1), 0, "state mb.p", "F")
+        ]
     );
     assert!(r.render_text().contains(
         "one partition because signals run both ways: S0 -> S1 by state ma.p to u; S1 -> S0 by state mb.p to F"

@@ -310,7 +310,14 @@ pub(super) fn condition(g: &Graph) -> Conditioning {
                 }
                 let reversed: Vec<usize> = chain.bonds.iter().rev().copied().collect();
                 let reversed_tps: Vec<usize> = chain.two_ports.iter().rev().copied().collect();
-                carry_home(g, &mut c.var_home, ends[0], &chain.bonds, &chain.two_ports, None);
+                carry_home(
+                    g,
+                    &mut c.var_home,
+                    ends[0],
+                    &chain.bonds,
+                    &chain.two_ports,
+                    None,
+                );
                 carry_home(g, &mut c.var_home, ends[1], &reversed, &reversed_tps, None);
                 let elements: Vec<String> = chain
                     .two_ports

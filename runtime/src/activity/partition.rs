@@ -5,17 +5,23 @@
 //!   absorbed counted with the source. Removed 2-ports belong to no subgraph.
 //! - *Signals*: every new source is modulated by its junction's variable (from the
 //!   junction's subgraph to the source's); every `ElementInfo::modulated_by` entry is a
-//!   signal from the subgraph of the state's element (for a state) or of the bond's
-//!   home (for a bond: its ends' subgraph; a bond folded into a source counts with the
-//!   source, except the conditioned bond adjacent to the inactive junction, which
-//!   counts with that junction) to the modulated element's subgraph. Integrator states
-//!   and removed bonds are in no subgraph: such signals are listed with no origin and
-//!   do not affect roles. Signals inside one subgraph are not listed.
+//!   signal from the subgraph of the state's element (for a state) or from the
+//!   subgraph that computes the bond variable in the conditioned model (for `b.e` /
+//!   `b.f`: `Conditioning::var_home`, one signal per computing subgraph) to the
+//!   modulated element's subgraph. Integrator states and removed bond variables that
+//!   no end imposes are in no subgraph: such signals are listed with no origin and do
+//!   not affect roles. Signals inside one subgraph are not listed.
 //! - A *partition* is a strongly connected set of subgraphs under the signals: two
 //!   subgraphs that signal each other (directly or round a cycle) cannot be separated,
 //!   so they form one partition. Between partitions signals then run one way, and the
 //!   role follows: only sending = driving, only receiving = driven, both = driving and
-//!   driven, neither = isolated.
+//!   driven, neither = isolated. A partition of several subgraphs lists the signals
+//!   that close the cycles joining them (`merge_signals`).
+//! - *Removable together*: a driving-and-driven partition with every partition it
+//!   alone drives (all of whose drivers are in the set), repeated to a fixed point; the
+//!   set can be removed as a whole when no signal leaves it. A model group is
+//!   removable as a whole when the same closure, seeded with the partitions holding
+//!   its elements, is driven from outside and drives nothing outside.
 
 use std::collections::BTreeSet;
 
