@@ -224,3 +224,272 @@ fn the_truck_starts_in_static_equilibrium_by_its_own_declaration() {
     let unloaded = run(&["--init", "default"]);
     assert!(unloaded.abs() < 1e-9 * weight, "{unloaded}");
 }
+
+/// Runs bgc with its standard output on a pipe whose reading end is already closed, so
+/// the very first write fails with a broken pipe, every time.
+fn bgc_into_closed_pipe(args: &[&str]) -> Output {
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(writer)
+        .output()
+        .expect("the bgc binary runs")
+}
+
+/// Runs bgc with its standard output on `/dev/full`: every write fails with ENOSPC.
+fn bgc_into_full_device(args: &[&str]) -> Option<Output> {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .ok()?;
+    Some(
+        Command::new(env!("CARGO_BIN_EXE_bgc"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(full)
+            .output()
+            .expect("the bgc binary runs"),
+    )
+}
+
+const PRINTING_COMMANDS: &[&[&str]] = &[
+    &["check", "models/truck.bg"],
+    &["check", "models/msd.bg", "--dump"],
+    &["equations", "models/truck.bg"],
+    &["equations", "models/truck.bg", "--json"],
+    &["dot", "models/truck.bg"],
+    &[
+        "beam", "--length", "5.283", "--rhoA", "255.516", "--EI", "5.519e5",
+    ],
+    &[
+        "beam", "--length", "5.283", "--rhoA", "255.516", "--EI", "5.519e5", "--json",
+    ],
+    &["simulate", "models/msd.bg", "--interpret"],
+    &["activity", "models/msd.bg", "--interpret"],
+    &["activity", "models/msd.bg", "--interpret", "--json"],
+];
+
+#[test]
+fn a_closed_pipe_ends_every_command_quietly() {
+    for args in PRINTING_COMMANDS {
+        let out = bgc_into_closed_pipe(args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!err.contains("error"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_full_disk_is_an_error_message_and_exit_1_never_a_panic() {
+    for args in PRINTING_COMMANDS {
+        let Some(out) = bgc_into_full_device(args) else {
+            eprintln!("no /dev/full here: not checked");
+            return;
+        };
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn negative_option_values_parse_and_a_negative_end_time_is_refused() {
+    for (flag, value, message) in [
+        (
+            "--t-end",
+            "-1",
+            "the end time (--t-end) must be a positive number, got -1",
+        ),
+        (
+            "--dt",
+            "-0.5",
+            "the output interval must be positive, got -0.5",
+        ),
+        (
+            "--max-step",
+            "-1e-3",
+            "--max-step) must be positive, got -0.001",
+        ),
+        ("--rtol", "-1e-6", "rtol must be positive"),
+    ] {
+        let out = bgc(&["simulate", "models/msd.bg", "--interpret", flag, value]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(message), "{flag} {value}: {err}");
+        assert!(!err.contains("unexpected argument"), "{err}");
+    }
+    let out = bgc(&["activity", "models/msd.bg", "--interpret", "--from", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("must satisfy 0 <= from"));
+}
+
+#[test]
+fn a_zero_longest_step_is_refused() {
+    let out = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--max-step",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("(--max-step) must be positive, got 0"));
+    assert!(out.stdout.is_empty());
+}
+
+/// `--max-step 1e-9` over 10 s is 1e10 steps: refused up front with the number, not
+/// an abort on memory after filling it.
+#[test]
+fn a_tiny_longest_step_is_refused_with_the_steps_it_implies() {
+    let out = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--max-step",
+        "1e-9",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("takes at least 1e10 steps"), "{err}");
+    assert!(err.contains("step limit 10000000"), "{err}");
+    let grid = bgc(&["simulate", "models/msd.bg", "--interpret", "--dt", "1e-9"]);
+    let err = text(&grid.stderr);
+    assert_eq!(grid.status.code(), Some(2), "{err}");
+    assert!(err.contains("1.0000000001e10 samples"), "{err}");
+}
+
+/// The msd over 1e9 s: the shortest step follows t, not t_end, so the start (which
+/// needs steps of microseconds) goes through, and the run settles at the static
+/// deflection F / k.
+#[test]
+fn a_long_run_is_not_refused_the_short_steps_of_its_start() {
+    let out = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--t-end",
+        "1e9",
+        "--columns",
+        "x",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = text(&out.stdout);
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last[0], 1e9);
+    // F = 1 N, k = 100 N/m in models/msd.bg.
+    assert!((last[1] - 0.01).abs() < 1e-6, "{csv}");
+}
+
+/// The RLC circuit at 1e9 V and 1e20 V: every state and power integral has a tolerance
+/// scaled to its own size, so the run ends with the capacitor at the battery voltage,
+/// q = C V, as it does at 12 V.
+#[test]
+fn large_magnitudes_integrate_like_small_ones() {
+    for v in [12.0, 1e9, 1e20] {
+        let out = bgc(&[
+            "simulate",
+            "models/rlc.bg",
+            "--interpret",
+            "--set",
+            &format!("V={v}"),
+            "--columns",
+            "charge",
+        ]);
+        assert_eq!(out.status.code(), Some(0), "V = {v}: {}", text(&out.stderr));
+        let csv = text(&out.stdout);
+        let q: f64 = csv
+            .lines()
+            .last()
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .parse()
+            .unwrap();
+        let c = 1e-3;
+        assert!((q - c * v).abs() < 1e-6 * c * v, "V = {v}: q = {q}");
+    }
+}
+
+/// Past what f64 can weigh the run fails, and the message does not blame the model for
+/// a NaN the solver made.
+#[test]
+fn an_overflowing_run_says_what_overflowed() {
+    let out = bgc(&[
+        "simulate",
+        "models/rlc.bg",
+        "--interpret",
+        "--set",
+        "V=1e300",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        !err.contains("the derivative of `inductor.p` became NaN"),
+        "{err}"
+    );
+}
+
+#[test]
+fn activity_does_not_claim_samples_it_never_wrote() {
+    let out = bgc(&[
+        "activity",
+        "models/rlc.bg",
+        "--interpret",
+        "--set",
+        "V=1e300",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("run failed"), "{err}");
+    assert!(!err.contains("samples"), "{err}");
+    let sim = bgc(&[
+        "simulate",
+        "models/rlc.bg",
+        "--interpret",
+        "--set",
+        "V=1e300",
+    ]);
+    assert!(text(&sim.stderr).contains("1 samples up to t = 0 were written"));
+}
+
+/// `-o` goes through a temporary file in the same folder and a rename: the file is
+/// complete and nothing else is left in the folder (a failed write keeping the previous
+/// file is tested in the runtime, where the failure can be made to happen mid-write).
+#[test]
+fn outputs_are_replaced_whole() {
+    let dir = std::env::temp_dir().join(format!("bgc-cli-atomic-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("run.csv");
+    std::fs::write(&csv, "previous\n").unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["simulate", "models/msd.bg", "--interpret", "-o"];
+        args.push(csv.to_str().unwrap());
+        args.extend_from_slice(extra);
+        bgc(&args)
+    };
+    let out = run(&[]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let written = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(written.lines().count(), 1002);
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(names, [std::ffi::OsString::from("run.csv")]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -15,7 +15,6 @@
 //!   the `--columns` selection, `time` always first), numbers in Rust's shortest
 //!   round-trip form.
 
-use std::fs::File;
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -43,19 +42,23 @@ pub struct SimulateArgs {
     pub set: Vec<String>,
     /// End time of the run (default: the model's `t_end` parameter if it has one, else
     /// 10).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub t_end: Option<f64>,
     /// Integration method.
     #[arg(long, value_enum, default_value_t = Method::Bdf)]
     pub method: Method,
     /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
     pub rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-9)]
+    /// Absolute tolerance, relative to each state's scale: the error allowed in a state
+    /// is `rtol |x| + atol s`, where `s` is the largest of 1, `|x(0)|` and how far the
+    /// state's initial rate (to second order) carries it over one output interval or the
+    /// model's fastest time scale, whichever is shorter; so a model whose numbers are
+    /// large is integrated as it would be in smaller units.
+    #[arg(long, default_value_t = 1e-9, allow_hyphen_values = true)]
     pub atol: f64,
     /// Output interval (default: t-end / 1000).
-    #[arg(long, conflicts_with = "every_step")]
+    #[arg(long, conflicts_with = "every_step", allow_hyphen_values = true)]
     pub dt: Option<f64>,
     /// Write every accepted step instead of a fixed grid.
     #[arg(long)]
@@ -65,7 +68,7 @@ pub struct SimulateArgs {
     pub max_steps: usize,
     /// Longest step the solver may take (default: the output interval with a grid, no
     /// limit with `--every-step`), so that no input shorter than it is stepped over.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_step: Option<f64>,
     /// Initial state (default: what the model declares; `init equilibrium;` in a model
     /// makes it `equilibrium`, otherwise `default`).
@@ -85,13 +88,13 @@ pub struct ActivityArgs {
     #[command(flatten)]
     pub sim: SimulateArgs,
     /// Start of the activity window (default 0).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub from: Option<f64>,
     /// End of the activity window (default: t-end).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub to: Option<f64>,
     /// Relative-activity threshold below which a bond is conditioned.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
     pub threshold: f64,
     /// Write the report as JSON (schema: runtime/ACTIVITY_SCHEMA.md).
     #[arg(long)]
@@ -151,10 +154,7 @@ where
         Command::Simulate(args) => run_simulate(model, &args),
         Command::Activity(args) => run_activity(model, &args),
         Command::Info => match serde_json::to_string_pretty(model.info()) {
-            Ok(s) => {
-                println!("{s}");
-                ExitCode::SUCCESS
-            }
+            Ok(s) => print_stdout(&format!("{s}\n"), ExitCode::SUCCESS),
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(1)
@@ -185,7 +185,7 @@ pub fn run_simulate(model: &dyn Model, args: &SimulateArgs) -> ExitCode {
         eprintln!("error: {e}");
         return ExitCode::from(1);
     }
-    report_failure(&sim)
+    report_failure(&sim, true)
 }
 
 /// `activity`: runs the model over the window, analyses the bond activity and prints
@@ -221,7 +221,7 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
     );
     let written = write_output(args.sim.output.as_ref(), |w| {
         if args.json {
-            serde_json::to_writer_pretty(&mut *w, &report).map_err(io::Error::other)?;
+            serde_json::to_writer_pretty(&mut *w, &report).map_err(json_io_error)?;
             writeln!(w)
         } else {
             write!(w, "{}", report.render_text())
@@ -237,7 +237,7 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
             sim.measurement.t_from, sim.measurement.t_to
         );
     }
-    report_failure(&sim)
+    report_failure(&sim, false)
 }
 
 /// End time when neither `--t-end` nor a model parameter `t_end` gives one.
@@ -373,49 +373,126 @@ fn write_csv(
 ) -> io::Result<()> {
     let mut csv = csv::Writer::from_writer(w);
     let header = std::iter::once("time").chain(columns.iter().map(|c| column_name(info, *c)));
-    csv.write_record(header).map_err(io::Error::other)?;
+    csv.write_record(header).map_err(csv_io_error)?;
     for (s, t) in sim.times.iter().enumerate() {
         let row = std::iter::once(*t).chain(columns.iter().map(|c| match c {
             Column::State(i) => sim.states[s][*i],
             Column::Output(i) => sim.outputs[s][*i],
         }));
         csv.write_record(row.map(|v| v.to_string()))
-            .map_err(io::Error::other)?;
+            .map_err(csv_io_error)?;
     }
     csv.flush()
 }
 
-fn write_output(
+/// A CSV error as the I/O error it is (so that a closed pipe is still recognised).
+fn csv_io_error(e: csv::Error) -> io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        other => io::Error::other(format!("{other:?}")),
+    }
+}
+
+/// A JSON error as the I/O error it is, when it is one.
+fn json_io_error(e: serde_json::Error) -> io::Error {
+    match e.io_error_kind() {
+        Some(kind) => io::Error::new(kind, e),
+        None => io::Error::other(e),
+    }
+}
+
+/// Writes what `f` writes to the file `path`, or to standard output.
+///
+/// A file is written whole or not at all: into a temporary file in the same folder,
+/// flushed to disk, then renamed over `path`, so a run killed while writing leaves the
+/// previous file intact and never a truncated one. On standard output a closed pipe
+/// (the reader has seen enough, as `head` does) ends the output quietly and is not an
+/// error.
+pub fn write_output(
     path: Option<&PathBuf>,
     f: impl FnOnce(&mut dyn Write) -> io::Result<()>,
 ) -> io::Result<()> {
     match path {
-        Some(p) => {
-            let file = File::create(p)
-                .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
-            let mut w = io::BufWriter::new(file);
-            f(&mut w)?;
-            w.flush()
-        }
+        Some(p) => write_file_atomically(p, f),
         None => {
             let stdout = io::stdout();
             let mut w = io::BufWriter::new(stdout.lock());
-            f(&mut w)?;
-            w.flush()
+            match f(&mut w).and_then(|()| w.flush()) {
+                Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
+                Err(e) => Err(io::Error::new(
+                    e.kind(),
+                    format!("cannot write to standard output: {e}"),
+                )),
+                Ok(()) => Ok(()),
+            }
         }
     }
 }
 
-fn report_failure(sim: &Simulation) -> ExitCode {
+/// Writes `text` to standard output and returns `done`; a closed pipe is a quiet
+/// `done` too, any other failure (a full disk) a message and exit 1.
+pub fn print_stdout(text: &str, done: ExitCode) -> ExitCode {
+    match write_output(None, |w| w.write_all(text.as_bytes())) {
+        Ok(()) => done,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// The temporary-file-and-rename write of [`write_output`].
+pub fn write_file_atomically(
+    path: &std::path::Path,
+    f: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> io::Result<()> {
+    let context = |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", path.display()));
+    let name = path
+        .file_name()
+        .ok_or_else(|| context(io::Error::other("not a file name")))?;
+    let mut temp_name = std::ffi::OsString::from(".");
+    temp_name.push(name);
+    temp_name.push(format!(".{}.tmp", std::process::id()));
+    let temp = path.with_file_name(temp_name);
+    let result = (|| {
+        let create = || {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&temp)
+        };
+        // A leftover of an earlier process of the same id (killed while writing).
+        let file = match create() {
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {
+                std::fs::remove_file(&temp)?;
+                create()?
+            }
+            other => other?,
+        };
+        let mut w = io::BufWriter::new(file);
+        f(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        std::fs::rename(&temp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result.map_err(context)
+}
+
+fn report_failure(sim: &Simulation, samples_written: bool) -> ExitCode {
     match &sim.failure {
         None => ExitCode::SUCCESS,
         Some(f) => {
             eprintln!("error: {f}");
-            eprintln!(
-                "note: {} samples up to t = {} were written",
-                sim.times.len(),
-                f.time
-            );
+            if samples_written {
+                eprintln!(
+                    "note: {} samples up to t = {} were written",
+                    sim.times.len(),
+                    f.time
+                );
+            }
             ExitCode::from(1)
         }
     }
@@ -486,6 +563,85 @@ fn edit_distance(a: &str, b: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn temp_dir(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("bgc-cli-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn folder(dir: &std::path::Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn a_write_that_fails_midway_keeps_the_previous_file_and_leaves_nothing() {
+        let dir = temp_dir("atomic-fail");
+        let path = dir.join("out.csv");
+        std::fs::write(&path, "previous\n").unwrap();
+        let result = write_file_atomically(&path, |w| {
+            w.write_all(b"time,x\n0,1\n")?;
+            w.flush()?;
+            Err(io::Error::other("the run was cut short"))
+        });
+        let message = result.unwrap_err().to_string();
+        assert!(message.contains("out.csv"), "{message}");
+        assert!(message.contains("cut short"), "{message}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "previous\n");
+        assert_eq!(folder(&dir), ["out.csv"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_complete_write_replaces_the_file_through_a_temporary_in_the_same_folder() {
+        let dir = temp_dir("atomic-ok");
+        let path = dir.join("out.csv");
+        std::fs::write(&path, "previous\n").unwrap();
+        // A leftover of a killed earlier process with this id does not block the write.
+        let leftover = dir.join(format!(".out.csv.{}.tmp", std::process::id()));
+        std::fs::write(&leftover, "half a fil").unwrap();
+        write_file_atomically(&path, |w| {
+            // While writing, the previous file is still whole and the new text is in
+            // the temporary next to it.
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), "previous\n");
+            assert_eq!(folder(&dir).len(), 2);
+            w.write_all(b"new\n")
+        })
+        .unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new\n");
+        assert_eq!(folder(&dir), ["out.csv"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn negative_numbers_are_option_values() {
+        #[derive(Parser)]
+        struct Words {
+            #[command(flatten)]
+            sim: SimulateArgs,
+        }
+        let args = Words::try_parse_from([
+            "x",
+            "--t-end",
+            "-1",
+            "--max-step",
+            "-2e-3",
+            "--atol",
+            "-1e-9",
+        ])
+        .map_err(|e| e.to_string())
+        .unwrap()
+        .sim;
+        assert_eq!(args.t_end, Some(-1.0));
+        assert_eq!(args.max_step, Some(-2e-3));
+        assert_eq!(args.atol, -1e-9);
+    }
 
     #[test]
     fn edit_distance_counts_insertions_deletions_substitutions() {

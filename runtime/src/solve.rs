@@ -8,9 +8,12 @@
 //!
 //! Guarantees:
 //! - The stiff methods get the model's exact Jacobian ([`Model::jacobian`]).
+//! - The error control is scale-aware: a state's absolute tolerance is `atol` times the
+//!   state's scale (see `tolerance_scales`: at least 1, more for a state that is or
+//!   soon becomes large), so a model in large units integrates as it would in small ones.
 //! - Activity and work are integrated by diffsol's output integration, inside the same
-//!   error control as the state (same `rtol`, `atol`): they are never summed from the
-//!   output samples. The solver is stopped exactly at `from` and `to`, and the window
+//!   error control as the state (same `rtol`, and `atol` itself): they are never summed
+//!   from the output samples. The solver is stopped exactly at `from` and `to`, and the window
 //!   values are the differences of the running integrals there, so the integrands stay
 //!   smooth (no switch inside a step). Their absolute error is therefore of the order of
 //!   `rtol` times the integral from 0 to `to`.
@@ -25,7 +28,9 @@ mod eqn;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use diffsol::{NalgebraLU, OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason};
+use diffsol::{
+    NalgebraLU, OdeBuilder, OdeEquations, OdeSolverConfig, OdeSolverMethod, OdeSolverStopReason,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::activity::BondMeasurement;
@@ -216,7 +221,10 @@ pub fn initial_state(
 fn check_options(o: &SolveOptions) -> Result<(f64, f64), SolveError> {
     let bad = |m: String| Err(SolveError::InvalidOptions(m));
     if !(o.t_end.is_finite() && o.t_end > 0.0) {
-        return bad(format!("the end time must be positive, got {}", o.t_end));
+        return bad(format!(
+            "the end time (--t-end) must be a positive number, got {}",
+            o.t_end
+        ));
     }
     if !(o.rtol.is_finite() && o.rtol > 0.0) {
         return bad(format!("rtol must be positive, got {}", o.rtol));
@@ -228,10 +236,21 @@ fn check_options(o: &SolveOptions) -> Result<(f64, f64), SolveError> {
         if !(dt.is_finite() && dt > 0.0) {
             return bad(format!("the output interval must be positive, got {dt}"));
         }
-        if o.t_end / dt > 1e8 {
+    }
+    if let Some(h) = o.max_step {
+        if !(h.is_finite() && h > 0.0) {
             return bad(format!(
-                "an output interval of {dt} over {} makes more than 1e8 samples",
-                o.t_end
+                "the longest step (--max-step) must be positive, got {h}"
+            ));
+        }
+        // Every multiple of the longest step is a stop: refuse a run that cannot end
+        // within the step budget before it starts, rather than after hours.
+        let steps = (o.t_end / h).ceil();
+        if steps > o.max_steps as f64 {
+            return bad(format!(
+                "a longest step of {h} over t_end = {} takes at least {steps:e} steps, more \
+                 than the step limit {} (take a longer --max-step or raise --max-steps)",
+                o.t_end, o.max_steps
             ));
         }
     }
@@ -244,6 +263,11 @@ fn check_options(o: &SolveOptions) -> Result<(f64, f64), SolveError> {
     }
     Ok((from, to))
 }
+
+/// The most numbers (times, states and outputs of all samples) a run keeps in memory:
+/// 1e8 (800 MB). A grid that would make more is refused before the run; a run writing
+/// every step stops as a failure when it reaches the limit, with what it has.
+pub const MAX_SAMPLE_VALUES: usize = 100_000_000;
 
 /// Runs the model with parameter vector `k` (from [`Model::prepare`]). See the module
 /// documentation for what is guaranteed.
@@ -260,8 +284,22 @@ pub fn simulate(
             "the model has no states to integrate".into(),
         ));
     }
+    let per_sample = 1 + n + info.outputs.len();
+    let max_samples = (MAX_SAMPLE_VALUES / per_sample).max(2);
+    if let Output::Grid(dt) = options.output {
+        let samples = (options.t_end / dt).ceil() + 1.0;
+        if samples > max_samples as f64 {
+            return Err(SolveError::InvalidOptions(format!(
+                "an output interval of {dt} over t_end = {} makes {samples:e} samples of \
+                 {per_sample} numbers, more than the {max_samples} this model may keep \
+                 ({MAX_SAMPLE_VALUES:e} numbers in all): take a longer --dt",
+                options.t_end
+            )));
+        }
+    }
     let x0 = initial_state(model, k, &options.initial)?;
     let mut run = Run::new(model, k, options, from, to, &x0);
+    run.max_samples = max_samples;
 
     // A model that is not finite at the start cannot be handed to the solver (its
     // initial step estimate would be meaningless).
@@ -272,9 +310,13 @@ pub fn simulate(
         return Ok(run.finish(Counters::default(), None));
     }
 
+    let scales = tolerance_scales(model, k, options, &x0, &dx0);
+    run.state_atol = scales.iter().map(|s| options.atol * s).collect();
     let eqn = ModelEqn::new(model, k, x0, options.method == Method::Tsit45);
     let mut counters = Counters::default();
-    let result = catch_unwind(AssertUnwindSafe(|| integrate(&mut run, eqn, &mut counters)));
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        integrate(&mut run, eqn, &scales, &mut counters)
+    }));
     let solver_steps = match result {
         Ok(steps) => steps,
         Err(panic) => {
@@ -315,8 +357,13 @@ struct Run<'a> {
     /// Sample times still to come (grid output).
     grid: Vec<f64>,
     next_grid: usize,
-    /// Stops: `from` (if inside the run), `to`, `t_end`.
-    stops: Vec<f64>,
+    /// Where the solver must land: `from` (if inside the run), `to`, `t_end` and every
+    /// multiple of the longest step.
+    stops: Stops,
+    /// The sample limit ([`MAX_SAMPLE_VALUES`] over the numbers of one sample).
+    max_samples: usize,
+    /// Each state's absolute tolerance ([`tolerance_scales`] times `atol`).
+    state_atol: Vec<f64>,
     times: Vec<f64>,
     states: Vec<Vec<f64>>,
     outputs: Vec<Vec<f64>>,
@@ -328,6 +375,54 @@ struct Run<'a> {
     last: (f64, Vec<f64>, Vec<f64>),
     failure: Option<Failure>,
     steps: usize,
+}
+
+/// The stop times of a run, made one at a time (a short longest step over a long run
+/// makes many): the fixed stops in order, and between them every multiple of the
+/// longest step, except those within `close` of a fixed stop (kept exact, since they
+/// are compared by value).
+struct Stops {
+    fixed: Vec<f64>,
+    next_fixed: usize,
+    step: Option<f64>,
+    next_multiple: f64,
+    close: f64,
+    t_end: f64,
+}
+
+impl Stops {
+    fn next(&mut self) -> Option<f64> {
+        if let Some(h) = self.step {
+            let near_fixed = |t: f64, s: &Stops| {
+                let ahead = s
+                    .fixed
+                    .get(s.next_fixed)
+                    .is_some_and(|f| (f - t).abs() <= s.close);
+                let behind = s.next_fixed > 0 && (s.fixed[s.next_fixed - 1] - t).abs() <= s.close;
+                ahead || behind
+            };
+            loop {
+                let t = self.next_multiple * h;
+                if t >= self.t_end - self.close {
+                    break;
+                }
+                if near_fixed(t, self) {
+                    self.next_multiple += 1.0;
+                    continue;
+                }
+                match self.fixed.get(self.next_fixed) {
+                    Some(&f) if t > f => break,
+                    _ => {
+                        self.next_multiple += 1.0;
+                        return Some(t);
+                    }
+                }
+            }
+        }
+        let f = self.fixed.get(self.next_fixed).copied();
+        self.next_fixed += 1;
+        f
+    }
 }
 
 impl<'a> Run<'a> {
@@ -355,29 +450,22 @@ impl<'a> Run<'a> {
             }
             Output::EveryStep => Vec::new(),
         };
-        let mut stops = vec![];
+        let mut fixed = vec![];
         if from > 0.0 {
-            stops.push(from);
+            fixed.push(from);
         }
         if to < o.t_end {
-            stops.push(to);
+            fixed.push(to);
         }
-        stops.push(o.t_end);
-        if let Some(h) = o.max_step.filter(|h| h.is_finite() && *h > 0.0) {
-            // Stop times bound the step: the solver lands on each one exactly. The
-            // window's own stops are kept exact (they are compared by value later).
-            let close = 1e-9 * o.t_end.max(1.0);
-            let window_stops = stops.clone();
-            let mut i = 1.0;
-            while i * h < o.t_end - close {
-                let t = i * h;
-                if window_stops.iter().all(|&w| (w - t).abs() > close) {
-                    stops.push(t);
-                }
-                i += 1.0;
-            }
-            stops.sort_by(f64::total_cmp);
-        }
+        fixed.push(o.t_end);
+        let stops = Stops {
+            fixed,
+            next_fixed: 0,
+            step: o.max_step.filter(|h| h.is_finite() && *h > 0.0),
+            next_multiple: 1.0,
+            close: 1e-9 * o.t_end.max(1.0),
+            t_end: o.t_end,
+        };
         let zeros = vec![0.0; 2 * nb];
         let mut run = Run {
             model,
@@ -388,6 +476,8 @@ impl<'a> Run<'a> {
             grid,
             next_grid: 0,
             stops,
+            max_samples: usize::MAX,
+            state_atol: vec![o.atol; x0.len()],
             times: vec![],
             states: vec![],
             outputs: vec![],
@@ -443,7 +533,7 @@ impl<'a> Run<'a> {
         let mut best: Option<(usize, f64)> = None;
         for (i, (xi, di)) in x.iter().zip(&dx).enumerate() {
             let r = if di.is_finite() {
-                di.abs() / (self.o.atol + self.o.rtol * xi.abs())
+                di.abs() / (self.state_atol[i] + self.o.rtol * xi.abs())
             } else {
                 f64::INFINITY
             };
@@ -530,14 +620,72 @@ impl<'a> Run<'a> {
 
 /// Builds the problem and runs the chosen method. Returns the solver's step counts
 /// (accepted, rejected) when a solver was made.
-fn integrate(run: &mut Run, eqn: ModelEqn, counters: &mut Counters) -> Option<(usize, usize)> {
+/// The scale of each state, which its absolute tolerance is relative to: the error
+/// allowed in a state `x_i` is `rtol |x_i| + atol s_i`, where `s_i` is the largest of
+/// 1, `|x_i(0)|`, `|dx_i/dt(0)| h` and `|(J dx/dt)_i(0)| h^2 / 2`: how far the state's
+/// initial rate (and the rate of that rate) carries it over `h`, the shorter of one
+/// output interval (the grid's, or t_end / 1000 when every step is written) and the
+/// model's fastest time scale `1 / ||J(0)||_inf`. A model in megavolts is
+/// then integrated as the same model in volts would be, where an absolute tolerance
+/// fixed in the model's units asks for digits below rounding (the run then creeps or
+/// stops), while a model whose numbers are of order one keeps `atol` as it is. The
+/// running bond-power integrals keep `atol` itself: their scale is not known before
+/// the run, and `rtol` governs them once they have grown.
+fn tolerance_scales(
+    model: &dyn Model,
+    k: &[f64],
+    o: &SolveOptions,
+    x0: &[f64],
+    dx0: &[f64],
+) -> Vec<f64> {
+    let h = match o.output {
+        Output::Grid(dt) => dt,
+        Output::EveryStep => o.t_end / 1000.0,
+    }
+    .min(o.t_end);
+    let scale = |v: f64| if v.is_finite() { v.max(1.0) } else { 1.0 };
+    // The second-order term `J f h^2 / 2` reaches the states that start at rest and
+    // are driven through others (a capacitor charged through an inductor).
+    let n = x0.len();
+    let mut jac = vec![0.0; n * n];
+    model.jacobian(0.0, x0, k, &mut jac);
+    // Extrapolate no further than the model's fastest time scale, 1 / ||J||_inf: a fast
+    // mode decays (or turns) within it, and a stiff model would otherwise be given the
+    // scale of a transient that never happens.
+    let rate: f64 = (0..n)
+        .map(|i| (0..n).map(|j| jac[i * n + j].abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let h = if rate.is_finite() && rate > 0.0 {
+        h.min(1.0 / rate)
+    } else {
+        h
+    };
+    let states = (0..n)
+        .map(|i| {
+            let second: f64 = (0..n).map(|j| jac[i * n + j] * dx0[j]).sum();
+            scale(
+                x0[i]
+                    .abs()
+                    .max(dx0[i].abs() * h)
+                    .max(second.abs() * h * h / 2.0),
+            )
+        })
+        .collect();
+    states
+}
+
+fn integrate(
+    run: &mut Run,
+    eqn: ModelEqn,
+    state_scale: &[f64],
+    counters: &mut Counters,
+) -> Option<(usize, usize)> {
     let o = run.o;
     let nb = run.model.info().bonds.len();
-    let n = run.model.info().states.len();
     let mut builder = OdeBuilder::<M>::new()
         .t0(0.0)
         .rtol(o.rtol)
-        .atol(vec![o.atol; n]);
+        .atol(state_scale.iter().map(|s| o.atol * s).collect::<Vec<_>>());
     if nb > 0 {
         builder = builder
             .integrate_out(true)
@@ -554,8 +702,7 @@ fn integrate(run: &mut Run, eqn: ModelEqn, counters: &mut Counters) -> Option<(u
     // Our own step budget is checked first, with a clearer message; diffsol's must not
     // end the run before it.
     problem.ode_options.max_number_timesteps = o.max_steps.saturating_add(16);
-    // A step that no longer moves t by more than rounding is a collapse, not progress.
-    problem.ode_options.min_timestep = 1e-14 * o.t_end.max(1.0);
+    problem.ode_options.min_timestep = min_step_at(0.0);
     let problem = &problem;
     let eqn = &problem.eqn;
     macro_rules! go {
@@ -582,6 +729,12 @@ fn integrate(run: &mut Run, eqn: ModelEqn, counters: &mut Counters) -> Option<(u
     steps
 }
 
+/// The shortest step the solver may take at time `t`: a few units of rounding of `t`,
+/// and at the start a step far below any time scale of a physical model.
+fn min_step_at(t: f64) -> f64 {
+    (16.0 * f64::EPSILON * t.abs()).max(1e-200)
+}
+
 fn drive<'s, E, S>(run: &mut Run, eqn: &ModelEqn, mut solver: S) -> (usize, usize)
 where
     E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
@@ -591,12 +744,19 @@ where
         let st = s.get_statistics();
         (st.number_of_steps, st.number_of_error_test_failures)
     };
-    let mut stop = 0;
-    if let Err(e) = solver.set_stop_time(run.stops[stop]) {
+    let Some(mut tstop) = run.stops.next() else {
+        return stats(&solver);
+    };
+    if let Err(e) = solver.set_stop_time(tstop) {
         run.fail(format!("the solver rejected the end time: {e}"), None);
         return stats(&solver);
     }
     loop {
+        // A step too short to move t by more than rounding is a collapse, not progress:
+        // the floor follows t itself (not t_end, so that a long run may still take the
+        // short steps its start needs).
+        let t_now = solver.state().t;
+        *solver.config_mut().as_base_mut().minimum_timestep = min_step_at(t_now);
         if run.steps >= run.o.max_steps {
             let culprit = run.fastest_state();
             run.fail(
@@ -643,15 +803,32 @@ where
         };
         // The solver's own derivative at the new point: no extra model evaluation.
         if let Some((i, in_state, value)) = first_nonfinite(&x, values(state.dy)) {
-            let what = if in_state {
-                "the value"
+            let message = if in_state {
+                format!(
+                    "the value of `{}` became {value} in the step to t = {t}",
+                    run.state_name(i)
+                )
             } else {
-                "the derivative"
+                // The solver's derivative is its own arithmetic: ask the model before
+                // blaming it.
+                let mut dx = vec![0.0; x.len()];
+                run.model.derivatives(t, &x, run.k, &mut dx);
+                if dx[i].is_finite() {
+                    format!(
+                        "the solver's arithmetic overflowed in the step to t = {t}: its \
+                         derivative of `{}` is {value}, the model's is {:e} (numbers this \
+                         large need a larger --atol, or the model in larger units)",
+                        run.state_name(i),
+                        dx[i]
+                    )
+                } else {
+                    format!(
+                        "the derivative of `{}` became {} in the step to t = {t}",
+                        run.state_name(i),
+                        dx[i]
+                    )
+                }
             };
-            let message = format!(
-                "{what} of `{}` became {value} in the step to t = {t}",
-                run.state_name(i)
-            );
             run.fail(message, Some(i));
             break;
         }
@@ -668,8 +845,18 @@ where
             break;
         }
         run.last = (t, x, g);
+        if run.times.len() >= run.max_samples && run.o.output == Output::EveryStep {
+            run.fail(
+                format!(
+                    "the sample limit was reached: {} samples ({MAX_SAMPLE_VALUES:e} numbers); \
+                     write a grid with --dt, or a shorter run",
+                    run.times.len()
+                ),
+                None,
+            );
+            break;
+        }
         if matches!(reason, OdeSolverStopReason::TstopReached) {
-            let tstop = run.stops[stop];
             let (_, x, g) = &run.last;
             if tstop == run.from {
                 run.g_from = Some((g.clone(), x.clone()));
@@ -677,11 +864,11 @@ where
             if tstop == run.to {
                 run.g_to = Some((g.clone(), x.clone()));
             }
-            stop += 1;
-            if stop == run.stops.len() {
-                break;
+            match run.stops.next() {
+                Some(t) => tstop = t,
+                None => break,
             }
-            if let Err(e) = solver.set_stop_time(run.stops[stop]) {
+            if let Err(e) = solver.set_stop_time(tstop) {
                 run.fail(format!("the solver rejected a stop time: {e}"), None);
                 break;
             }

@@ -454,16 +454,15 @@ pub fn run(args: Args) -> ExitCode {
         Ok(value) => {
             if args.json {
                 match serde_json::to_string_pretty(&value) {
-                    Ok(s) => println!("{s}"),
+                    Ok(s) => super::print_stdout(&format!("{s}\n"), ExitCode::SUCCESS),
                     Err(e) => {
                         eprintln!("error: bgc beam: {e}");
-                        return ExitCode::from(1);
+                        ExitCode::from(1)
                     }
                 }
             } else {
-                print!("{}", text(&value));
+                super::print_stdout(&text(&value), ExitCode::SUCCESS)
             }
-            ExitCode::SUCCESS
         }
         Err(message) => {
             eprintln!("error: bgc beam: {message}");

@@ -48,8 +48,9 @@ pub fn run(args: Args) -> ExitCode {
     }
     match graph {
         Some(g) if !has_errors(&diags) => {
+            let mut out = String::new();
             if args.dump {
-                print!("{}", bgc_lang::elaborate::dump(&g));
+                out.push_str(&bgc_lang::elaborate::dump(&g));
             }
             let states =
                 g.elements.iter().filter(|e| e.kind.is_storage()).count() + g.integrators.len();
@@ -59,8 +60,8 @@ pub fn run(args: Args) -> ExitCode {
                 .filter(|e| matches!(e.kind, ElementKind::Zero | ElementKind::One))
                 .count();
             let warnings = diags.len();
-            println!(
-                "{}: model `{}` is valid: {}, {}, {}, {}{}",
+            out.push_str(&format!(
+                "{}: model `{}` is valid: {}, {}, {}, {}{}\n",
                 args.file.display(),
                 g.name,
                 count(g.elements.len(), "element")
@@ -76,8 +77,8 @@ pub fn run(args: Args) -> ExitCode {
                 } else {
                     String::new()
                 }
-            );
-            ExitCode::SUCCESS
+            ));
+            super::print_stdout(&out, ExitCode::SUCCESS)
         }
         _ => super::failed(&args.file, &diags),
     }

@@ -48,15 +48,15 @@ pub fn run(args: Args) -> ExitCode {
         })
         .flat_map(|(_, e)| e.bonds.clone())
         .collect();
-    print!("{}", to_dot(&graph, &causality, &flagged));
     if !diags.is_empty() {
         eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
     }
-    if has_errors(&diags) {
+    let done = if has_errors(&diags) {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
-    }
+    };
+    super::print_stdout(&to_dot(&graph, &causality, &flagged), done)
 }
 
 fn quote(s: &str) -> String {

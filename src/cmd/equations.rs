@@ -40,16 +40,15 @@ pub fn run(args: Args) -> ExitCode {
         Some(s) if !has_errors(&diags) => {
             if args.json {
                 match serde_json::to_string_pretty(&s) {
-                    Ok(text) => println!("{text}"),
+                    Ok(text) => super::print_stdout(&format!("{text}\n"), ExitCode::SUCCESS),
                     Err(e) => {
                         eprintln!("bgc equations: cannot write JSON: {e}");
-                        return ExitCode::from(1);
+                        ExitCode::from(1)
                     }
                 }
             } else {
-                print!("{}", s.display());
+                super::print_stdout(&s.display(), ExitCode::SUCCESS)
             }
-            ExitCode::SUCCESS
         }
         _ => super::failed(&args.file, &diags),
     }

@@ -46,6 +46,11 @@ pub fn run_model(
     }
 }
 
+/// Writes `text` to standard output and returns `done`: a closed pipe ends the output
+/// quietly (the reader has seen enough), any other write error (a full disk) is a
+/// message and exit 1, never a panic.
+pub use bgc_runtime::cli::print_stdout;
+
 /// The closing line of a model that did not compile: `FILE: N errors`, exit 1.
 pub fn failed(file: &Path, diagnostics: &[bgc_lang::diagnostic::Diagnostic]) -> ExitCode {
     let errors = diagnostics.iter().filter(|d| d.is_error()).count();
