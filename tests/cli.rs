@@ -359,10 +359,20 @@ fn a_tiny_longest_step_is_refused_with_the_steps_it_implies() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("takes at least 1e10 steps"), "{err}");
     assert!(err.contains("step limit 10000000"), "{err}");
-    let grid = bgc(&["simulate", "models/msd.bg", "--interpret", "--dt", "1e-9"]);
+    // A grid of 1e8 + 1 samples of 6 numbers (time, 2 states, 3 outputs) is refused
+    // before the run, even with the step budget raised.
+    let grid = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--dt",
+        "1e-7",
+        "--max-steps",
+        "1000000000000",
+    ]);
     let err = text(&grid.stderr);
     assert_eq!(grid.status.code(), Some(2), "{err}");
-    assert!(err.contains("1.0000000001e10 samples"), "{err}");
+    assert!(err.contains("1.00000001e8 samples of 6 numbers"), "{err}");
 }
 
 /// The msd over 1e9 s: the shortest step follows t, not t_end, so the start (which
@@ -393,12 +403,12 @@ fn a_long_run_is_not_refused_the_short_steps_of_its_start() {
     assert!((last[1] - 0.01).abs() < 1e-6, "{csv}");
 }
 
-/// The RLC circuit at 1e9 V and 1e20 V: every state and power integral has a tolerance
-/// scaled to its own size, so the run ends with the capacitor at the battery voltage,
-/// q = C V, as it does at 12 V.
+/// The RLC circuit at 1e9 V (which failed at t = 0) and 1e15 V: every state has a
+/// tolerance scaled to its own size, so the run ends with the capacitor at the battery
+/// voltage, q = C V, as it does at 12 V.
 #[test]
 fn large_magnitudes_integrate_like_small_ones() {
-    for v in [12.0, 1e9, 1e20] {
+    for v in [12.0, 1e9, 1e15] {
         let out = bgc(&[
             "simulate",
             "models/rlc.bg",

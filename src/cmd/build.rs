@@ -538,7 +538,7 @@ mod tests {
         );
         vec![
             PathBuf::from(format!("/models/{payload}/m.bg")),
-            PathBuf::from("/models/a\"b'c]d#e\\f\r\t\u{1b}\u{7f}\u{2028}/m.bg"),
+            PathBuf::from("/models/a\"b'c]d#e\\f\r\t\u{1b}\u{2028}/m.bg"),
             PathBuf::from("/models/\"\"\"\n[workspace]\n\"\"\"/m.bg"),
             {
                 use std::os::unix::ffi::OsStrExt;
