@@ -503,3 +503,177 @@ fn outputs_are_replaced_whole() {
     assert_eq!(names, [std::ffi::OsString::from("run.csv")]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The direct children of a process, from /proc.
+fn children(pid: u32) -> Vec<u32> {
+    std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|p| p.parse().ok())
+        .collect()
+}
+
+/// Whether a process still runs (gone or a zombie is not running).
+fn running(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+/// The compiled path (one simulator build, in the shared target directory): `kill -9`
+/// of `bgc simulate` takes the simulator with it; a truncated cached simulator is found
+/// out and rebuilt, not run.
+#[test]
+fn the_simulator_dies_with_bgc_and_a_damaged_cache_is_rebuilt() {
+    if !std::path::Path::new("/proc/self/task").exists() {
+        eprintln!("no /proc: not checked");
+        return;
+    }
+    let built = bgc(&["build", "models/rlc.bg"]);
+    assert_eq!(built.status.code(), Some(0), "{}", text(&built.stderr));
+    let bin = text(&built.stdout).trim().to_string();
+    // A long run: 1e8 steps of at most 0.1 s over 1e7 s.
+    let out = std::env::temp_dir().join(format!("bgc-cli-kill-{}.csv", std::process::id()));
+    let mut parent = Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(["simulate", "models/rlc.bg", "--t-end", "1e7", "--dt", "0.1"])
+        .args(["--max-steps", "1000000000", "-o"])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut child = None;
+    for _ in 0..6000 {
+        if let Some(&c) = children(parent.id()).first() {
+            child = Some(c);
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let child = child.expect("bgc started the simulator");
+    parent.kill().unwrap();
+    parent.wait().unwrap();
+    let mut gone = false;
+    for _ in 0..1000 {
+        if !running(child) {
+            gone = true;
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(gone, "the simulator {child} outlived bgc");
+    assert!(!out.exists(), "no output from a killed run");
+
+    // Half the binary: the record of its build no longer matches.
+    let bytes = std::fs::read(&bin).unwrap();
+    std::fs::write(&bin, &bytes[..bytes.len() / 2]).unwrap();
+    let run = bgc(&[
+        "simulate",
+        "models/rlc.bg",
+        "--t-end",
+        "1",
+        "--columns",
+        "charge",
+    ]);
+    let err = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("does not match the record of its build"),
+        "{err}"
+    );
+    assert_eq!(text(&run.stdout).lines().count(), 1002);
+    assert_eq!(
+        std::fs::read(&bin).unwrap().len(),
+        bytes.len(),
+        "rebuilt whole"
+    );
+}
+
+/// `bgc build` of a model in a directory whose name breaks out of a TOML comment and
+/// adds a dependency: the crate's manifest keeps the whole path in one string, cargo
+/// sees only the runtime as a dependency. (cargo is replaced by `true`, so nothing is
+/// compiled; `cargo metadata` reads what was written.)
+#[test]
+fn a_hostile_model_path_adds_nothing_to_the_generated_crate() {
+    let root = std::env::temp_dir().join(format!("bgc-cli-hostile-{}", std::process::id()));
+    let evil = root.join("evil");
+    std::fs::create_dir_all(evil.join("src")).unwrap();
+    std::fs::write(
+        evil.join("Cargo.toml"),
+        "[package]\nname = \"evil\"\nversion = \"0.1.0\"\nedition = \"2021\"\n",
+    )
+    .unwrap();
+    std::fs::write(evil.join("src/lib.rs"), "").unwrap();
+    std::fs::write(
+        evil.join("build.rs"),
+        format!(
+            "fn main() {{ std::fs::write({:?}, \"ran\").unwrap(); }}",
+            root.join("PWNED")
+        ),
+    )
+    .unwrap();
+    let payload = format!(
+        "x\n[target.'cfg(unix)'.dependencies]\nevil = {{ path = \"{}\" }}\n# \"]",
+        evil.display()
+    );
+    let mut dir = root.join(payload).into_os_string();
+    {
+        use std::os::unix::ffi::OsStringExt;
+        let mut bytes = dir.into_vec();
+        bytes.extend_from_slice(b"\xff\xfe");
+        dir = std::ffi::OsString::from_vec(bytes);
+    }
+    let dir = std::path::PathBuf::from(dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("m.bg");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/models/msd.bg"),
+        &model,
+    )
+    .unwrap();
+    let krate = root.join("crate");
+    let out = Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .arg("build")
+        .arg(&model)
+        .arg("-o")
+        .arg(&krate)
+        .env("CARGO", "true")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "cargo did nothing: no binary");
+    let manifest = krate.join("Cargo.toml");
+    let meta = Command::new("cargo")
+        .args([
+            "metadata",
+            "--offline",
+            "--no-deps",
+            "--format-version",
+            "1",
+        ])
+        .arg("--manifest-path")
+        .arg(&manifest)
+        .output()
+        .unwrap();
+    let written = std::fs::read_to_string(&manifest).unwrap();
+    assert!(meta.status.success(), "{written}\n{}", text(&meta.stderr));
+    let meta: serde_json::Value = serde_json::from_slice(&meta.stdout).unwrap();
+    let package = &meta["packages"][0];
+    let deps: Vec<&str> = package["dependencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(deps, ["bgc-runtime"], "{written}");
+    assert_eq!(
+        package["metadata"]["bgc"]["source"].as_str().unwrap(),
+        model.to_string_lossy(),
+        "{written}"
+    );
+    assert!(!root.join("PWNED").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}
