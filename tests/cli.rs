@@ -224,3 +224,456 @@ fn the_truck_starts_in_static_equilibrium_by_its_own_declaration() {
     let unloaded = run(&["--init", "default"]);
     assert!(unloaded.abs() < 1e-9 * weight, "{unloaded}");
 }
+
+/// Runs bgc with its standard output on a pipe whose reading end is already closed, so
+/// the very first write fails with a broken pipe, every time.
+fn bgc_into_closed_pipe(args: &[&str]) -> Output {
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(writer)
+        .output()
+        .expect("the bgc binary runs")
+}
+
+/// Runs bgc with its standard output on `/dev/full`: every write fails with ENOSPC.
+fn bgc_into_full_device(args: &[&str]) -> Option<Output> {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .ok()?;
+    Some(
+        Command::new(env!("CARGO_BIN_EXE_bgc"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(full)
+            .output()
+            .expect("the bgc binary runs"),
+    )
+}
+
+const PRINTING_COMMANDS: &[&[&str]] = &[
+    &["check", "models/truck.bg"],
+    &["check", "models/msd.bg", "--dump"],
+    &["equations", "models/truck.bg"],
+    &["equations", "models/truck.bg", "--json"],
+    &["dot", "models/truck.bg"],
+    &[
+        "beam", "--length", "5.283", "--rhoA", "255.516", "--EI", "5.519e5",
+    ],
+    &[
+        "beam", "--length", "5.283", "--rhoA", "255.516", "--EI", "5.519e5", "--json",
+    ],
+    &["simulate", "models/msd.bg", "--interpret"],
+    &["activity", "models/msd.bg", "--interpret"],
+    &["activity", "models/msd.bg", "--interpret", "--json"],
+];
+
+#[test]
+fn a_closed_pipe_ends_every_command_quietly() {
+    for args in PRINTING_COMMANDS {
+        let out = bgc_into_closed_pipe(args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!err.contains("error"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_full_disk_is_an_error_message_and_exit_1_never_a_panic() {
+    for args in PRINTING_COMMANDS {
+        let Some(out) = bgc_into_full_device(args) else {
+            eprintln!("no /dev/full here: not checked");
+            return;
+        };
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn negative_option_values_parse_and_a_negative_end_time_is_refused() {
+    for (flag, value, message) in [
+        (
+            "--t-end",
+            "-1",
+            "the end time (--t-end) must be a positive number, got -1",
+        ),
+        (
+            "--dt",
+            "-0.5",
+            "the output interval must be positive, got -0.5",
+        ),
+        (
+            "--max-step",
+            "-1e-3",
+            "--max-step) must be positive, got -0.001",
+        ),
+        ("--rtol", "-1e-6", "rtol must be positive"),
+    ] {
+        let out = bgc(&["simulate", "models/msd.bg", "--interpret", flag, value]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(message), "{flag} {value}: {err}");
+        assert!(!err.contains("unexpected argument"), "{err}");
+    }
+    let out = bgc(&["activity", "models/msd.bg", "--interpret", "--from", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("must satisfy 0 <= from"));
+}
+
+#[test]
+fn a_zero_longest_step_is_refused() {
+    let out = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--max-step",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("(--max-step) must be positive, got 0"));
+    assert!(out.stdout.is_empty());
+}
+
+/// `--max-step 1e-9` over 10 s is 1e10 steps: refused up front with the number, not
+/// an abort on memory after filling it.
+#[test]
+fn a_tiny_longest_step_is_refused_with_the_steps_it_implies() {
+    let out = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--max-step",
+        "1e-9",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("takes at least 1e10 steps"), "{err}");
+    assert!(err.contains("step limit 10000000"), "{err}");
+    // A grid of 1e8 + 1 samples of 6 numbers (time, 2 states, 3 outputs) is refused
+    // before the run, even with the step budget raised.
+    let grid = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--dt",
+        "1e-7",
+        "--max-steps",
+        "1000000000000",
+    ]);
+    let err = text(&grid.stderr);
+    assert_eq!(grid.status.code(), Some(2), "{err}");
+    assert!(err.contains("1.00000001e8 samples of 6 numbers"), "{err}");
+}
+
+/// The msd over 1e9 s: the shortest step follows t, not t_end, so the start (which
+/// needs steps of microseconds) goes through, and the run settles at the static
+/// deflection F / k.
+#[test]
+fn a_long_run_is_not_refused_the_short_steps_of_its_start() {
+    let out = bgc(&[
+        "simulate",
+        "models/msd.bg",
+        "--interpret",
+        "--t-end",
+        "1e9",
+        "--columns",
+        "x",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = text(&out.stdout);
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last[0], 1e9);
+    // F = 1 N, k = 100 N/m in models/msd.bg.
+    assert!((last[1] - 0.01).abs() < 1e-6, "{csv}");
+}
+
+/// The RLC circuit at 1e9 V (which failed at t = 0) and 1e15 V: every state has a
+/// tolerance scaled to its own size, so the run ends with the capacitor at the battery
+/// voltage, q = C V, as it does at 12 V.
+#[test]
+fn large_magnitudes_integrate_like_small_ones() {
+    for v in [12.0, 1e9, 1e15] {
+        let out = bgc(&[
+            "simulate",
+            "models/rlc.bg",
+            "--interpret",
+            "--set",
+            &format!("V={v}"),
+            "--columns",
+            "charge",
+        ]);
+        assert_eq!(out.status.code(), Some(0), "V = {v}: {}", text(&out.stderr));
+        let csv = text(&out.stdout);
+        let q: f64 = csv
+            .lines()
+            .last()
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .parse()
+            .unwrap();
+        let c = 1e-3;
+        assert!((q - c * v).abs() < 1e-6 * c * v, "V = {v}: q = {q}");
+    }
+}
+
+/// Past what f64 can weigh the run fails, and the message does not blame the model for
+/// a NaN the solver made.
+#[test]
+fn an_overflowing_run_says_what_overflowed() {
+    let out = bgc(&[
+        "simulate",
+        "models/rlc.bg",
+        "--interpret",
+        "--set",
+        "V=1e300",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        !err.contains("the derivative of `inductor.p` became NaN"),
+        "{err}"
+    );
+}
+
+#[test]
+fn activity_does_not_claim_samples_it_never_wrote() {
+    let out = bgc(&[
+        "activity",
+        "models/rlc.bg",
+        "--interpret",
+        "--set",
+        "V=1e300",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("run failed"), "{err}");
+    assert!(!err.contains("samples"), "{err}");
+    let sim = bgc(&[
+        "simulate",
+        "models/rlc.bg",
+        "--interpret",
+        "--set",
+        "V=1e300",
+    ]);
+    assert!(text(&sim.stderr).contains("1 samples up to t = 0 were written"));
+}
+
+/// `-o` goes through a temporary file in the same folder and a rename: the file is
+/// complete and nothing else is left in the folder (a failed write keeping the previous
+/// file is tested in the runtime, where the failure can be made to happen mid-write).
+#[test]
+fn outputs_are_replaced_whole() {
+    let dir = std::env::temp_dir().join(format!("bgc-cli-atomic-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("run.csv");
+    std::fs::write(&csv, "previous\n").unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["simulate", "models/msd.bg", "--interpret", "-o"];
+        args.push(csv.to_str().unwrap());
+        args.extend_from_slice(extra);
+        bgc(&args)
+    };
+    let out = run(&[]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let written = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(written.lines().count(), 1002);
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(names, [std::ffi::OsString::from("run.csv")]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The direct children of a process, from /proc.
+fn children(pid: u32) -> Vec<u32> {
+    std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|p| p.parse().ok())
+        .collect()
+}
+
+/// Whether a process still runs (gone or a zombie is not running).
+fn running(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+/// The compiled path (one simulator build, in the shared target directory): `kill -9`
+/// of `bgc simulate` takes the simulator with it; a truncated cached simulator is found
+/// out and rebuilt, not run.
+#[test]
+fn the_simulator_dies_with_bgc_and_a_damaged_cache_is_rebuilt() {
+    if !std::path::Path::new("/proc/self/task").exists() {
+        eprintln!("no /proc: not checked");
+        return;
+    }
+    let built = bgc(&["build", "models/rlc.bg"]);
+    assert_eq!(built.status.code(), Some(0), "{}", text(&built.stderr));
+    let bin = text(&built.stdout).trim().to_string();
+    // A long run: 1e8 steps of at most 0.1 s over 1e7 s.
+    let out = std::env::temp_dir().join(format!("bgc-cli-kill-{}.csv", std::process::id()));
+    let mut parent = Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(["simulate", "models/rlc.bg", "--t-end", "1e7", "--dt", "0.1"])
+        .args(["--max-steps", "1000000000", "-o"])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut child = None;
+    for _ in 0..6000 {
+        if let Some(&c) = children(parent.id()).first() {
+            child = Some(c);
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let child = child.expect("bgc started the simulator");
+    parent.kill().unwrap();
+    parent.wait().unwrap();
+    let mut gone = false;
+    for _ in 0..1000 {
+        if !running(child) {
+            gone = true;
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(gone, "the simulator {child} outlived bgc");
+    assert!(!out.exists(), "no output from a killed run");
+
+    // Half the binary: the record of its build no longer matches.
+    let bytes = std::fs::read(&bin).unwrap();
+    std::fs::write(&bin, &bytes[..bytes.len() / 2]).unwrap();
+    let run = bgc(&[
+        "simulate",
+        "models/rlc.bg",
+        "--t-end",
+        "1",
+        "--columns",
+        "charge",
+    ]);
+    let err = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("does not match the record of its build"),
+        "{err}"
+    );
+    assert_eq!(text(&run.stdout).lines().count(), 1002);
+    assert_eq!(
+        std::fs::read(&bin).unwrap().len(),
+        bytes.len(),
+        "rebuilt whole"
+    );
+}
+
+/// `bgc build` of a model in a directory whose name breaks out of a TOML comment and
+/// adds a dependency: the crate's manifest keeps the whole path in one string, cargo
+/// sees only the runtime as a dependency. (cargo is replaced by `true`, so nothing is
+/// compiled; `cargo metadata` reads what was written.)
+#[test]
+fn a_hostile_model_path_adds_nothing_to_the_generated_crate() {
+    let root = std::env::temp_dir().join(format!("bgc-cli-hostile-{}", std::process::id()));
+    let evil = root.join("evil");
+    std::fs::create_dir_all(evil.join("src")).unwrap();
+    std::fs::write(
+        evil.join("Cargo.toml"),
+        "[package]\nname = \"evil\"\nversion = \"0.1.0\"\nedition = \"2021\"\n",
+    )
+    .unwrap();
+    std::fs::write(evil.join("src/lib.rs"), "").unwrap();
+    std::fs::write(
+        evil.join("build.rs"),
+        format!(
+            "fn main() {{ std::fs::write({:?}, \"ran\").unwrap(); }}",
+            root.join("PWNED")
+        ),
+    )
+    .unwrap();
+    let payload = format!(
+        "x\n[target.'cfg(unix)'.dependencies]\nevil = {{ path = \"{}\" }}\n# \"]",
+        evil.display()
+    );
+    let mut dir = root.join(payload).into_os_string();
+    {
+        use std::os::unix::ffi::OsStringExt;
+        let mut bytes = dir.into_vec();
+        bytes.extend_from_slice(b"\xff\xfe");
+        dir = std::ffi::OsString::from_vec(bytes);
+    }
+    let dir = std::path::PathBuf::from(dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("m.bg");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/models/msd.bg"),
+        &model,
+    )
+    .unwrap();
+    let krate = root.join("crate");
+    let out = Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .arg("build")
+        .arg(&model)
+        .arg("-o")
+        .arg(&krate)
+        .env("CARGO", "true")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "cargo did nothing: no binary");
+    let manifest = krate.join("Cargo.toml");
+    let meta = Command::new("cargo")
+        .args([
+            "metadata",
+            "--offline",
+            "--no-deps",
+            "--format-version",
+            "1",
+        ])
+        .arg("--manifest-path")
+        .arg(&manifest)
+        .output()
+        .unwrap();
+    let written = std::fs::read_to_string(&manifest).unwrap();
+    assert!(meta.status.success(), "{written}\n{}", text(&meta.stderr));
+    let meta: serde_json::Value = serde_json::from_slice(&meta.stdout).unwrap();
+    let package = &meta["packages"][0];
+    let deps: Vec<&str> = package["dependencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(deps, ["bgc-runtime"], "{written}");
+    assert_eq!(
+        package["metadata"]["bgc"]["source"].as_str().unwrap(),
+        model.to_string_lossy(),
+        "{written}"
+    );
+    assert!(!root.join("PWNED").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}
