@@ -112,6 +112,8 @@ enum Command {
     Activity(ActivityArgs),
     /// Print the model's metadata (states, parameters, elements, bonds...) as JSON.
     Info,
+    /// Run the model over a parameter grid: activity verdicts per point, maps.
+    Sweep(crate::sweep::SweepArgs),
 }
 
 /// The `main` of a generated simulator: parses `std::env::args` and runs the subcommand.
@@ -150,6 +152,7 @@ where
     match cli.command {
         Command::Simulate(args) => run_simulate(model, &args),
         Command::Activity(args) => run_activity(model, &args),
+        Command::Sweep(args) => crate::sweep::run_sweep(model, &args),
         Command::Info => match serde_json::to_string_pretty(model.info()) {
             Ok(s) => {
                 println!("{s}");
@@ -439,7 +442,7 @@ fn setup_error(e: &SolveError) -> ExitCode {
 }
 
 /// "unknown parameter `x` (did you mean `y`?); valid: a, b, c".
-fn unknown(what: &str, name: &str, valid: &[&str]) -> String {
+pub(crate) fn unknown(what: &str, name: &str, valid: &[&str]) -> String {
     let mut m = format!("unknown {what} `{name}`");
     if let Some(s) = did_you_mean(name, valid) {
         m.push_str(&format!(" (did you mean `{s}`?)"));

@@ -10,7 +10,9 @@
 //! - [`solve`]: integration with diffsol, bond activity integrated by the solver.
 //! - [`equilibrium`]: static equilibrium as an initial state.
 //! - [`activity`]: relative activity, conditioning, partitions, groups, power balance.
-//! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
+//! - [`sweep`]: parameter sweeps in one process, in parallel, resumable, sharded, with
+//!   maps.
+//! - [`cli`]: the standard simulator command line (`simulate`, `activity`, `sweep`).
 
 pub mod activity;
 pub mod beam;
@@ -20,6 +22,7 @@ pub mod math;
 pub mod model;
 pub mod scalar;
 pub mod solve;
+pub mod sweep;
 
 pub use model::{
     BondInfo, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model, ModelInfo,

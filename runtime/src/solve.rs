@@ -213,7 +213,8 @@ pub fn initial_state(
     }
 }
 
-fn check_options(o: &SolveOptions) -> Result<(f64, f64), SolveError> {
+/// The checks [`simulate`] makes of its options before it integrates anything.
+pub fn check_options(o: &SolveOptions) -> Result<(f64, f64), SolveError> {
     let bad = |m: String| Err(SolveError::InvalidOptions(m));
     if !(o.t_end.is_finite() && o.t_end > 0.0) {
         return bad(format!("the end time must be positive, got {}", o.t_end));

@@ -1,0 +1,253 @@
+//! One point of a sweep: parameters set through [`Model::prepare`], one run, the
+//! activity analysis, the metrics.
+//!
+//! A point is exactly the run `activity --set ...` makes with the same options (the
+//! same end time, output grid, step bound, window and initial state, through
+//! [`crate::cli::with_model_defaults`] and [`crate::cli::solve_options`]), so a sweep
+//! point and a single `activity` call report the same numbers.
+//!
+//! Guarantees: [`Evaluator::evaluate`] never panics and never stops the sweep: a run
+//! that fails, a panic in model code, or a non-finite metric comes back as a
+//! [`PointResult`] with an error message and no verdicts.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use serde::{Deserialize, Serialize};
+
+use crate::activity::{analyze, AnalysisOptions};
+use crate::cli::{did_you_mean, solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME};
+use crate::model::{Model, ModelInfo};
+use crate::solve::{simulate, Simulation};
+
+/// What a metric computes from one output's samples over the run `[0, t_end]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MetricKind {
+    /// `max |y|` over the samples.
+    MaxAbs,
+    /// `sqrt(integral y^2 dt / (t_last - t_first))`, trapezoid rule on the samples.
+    Rms,
+    /// `y` at the last sample (`t_end`, or where a run stopped).
+    Final,
+}
+
+impl MetricKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            MetricKind::MaxAbs => "max_abs",
+            MetricKind::Rms => "rms",
+            MetricKind::Final => "final",
+        }
+    }
+    const ALL: [MetricKind; 3] = [MetricKind::MaxAbs, MetricKind::Rms, MetricKind::Final];
+}
+
+/// Where a metric reads its signal: a state or an output of the model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Signal {
+    State(usize),
+    Output(usize),
+}
+
+/// `--metric KIND:NAME`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    pub kind: MetricKind,
+    /// The output (or state) name as given.
+    pub signal_name: String,
+    pub signal: Signal,
+}
+
+impl Metric {
+    /// The column name in `points.csv`: `KIND:NAME`, as written on the command line.
+    pub fn column(&self) -> String {
+        format!("{}:{}", self.kind.name(), self.signal_name)
+    }
+
+    /// Parses `KIND:NAME` against the model's outputs (then states).
+    pub fn parse(info: &ModelInfo, text: &str) -> Result<Metric, String> {
+        let kinds: Vec<&str> = MetricKind::ALL.iter().map(|k| k.name()).collect();
+        let Some((kind, name)) = text.split_once(':') else {
+            return Err(format!(
+                "--metric {text}: expected KIND:OUTPUT with KIND one of {}",
+                kinds.join(", ")
+            ));
+        };
+        let (kind, name) = (kind.trim(), name.trim());
+        let Some(kind) = MetricKind::ALL.into_iter().find(|k| k.name() == kind) else {
+            let mut m = format!("--metric {text}: unknown metric `{kind}`");
+            if let Some(s) = did_you_mean(kind, &kinds) {
+                m.push_str(&format!(" (did you mean `{s}`?)"));
+            }
+            m.push_str(&format!("; valid metrics: {}", kinds.join(", ")));
+            return Err(m);
+        };
+        let signal = if let Some(i) = info.output_index(name) {
+            Signal::Output(i)
+        } else if let Some(i) = info.state_index(name) {
+            Signal::State(i)
+        } else {
+            let mut names: Vec<&str> = info.outputs.iter().map(String::as_str).collect();
+            names.extend(info.states.iter().map(|s| s.name.as_str()));
+            return Err(format!(
+                "--metric {text}: {}",
+                crate::cli::unknown("output", name, &names)
+            ));
+        };
+        Ok(Metric {
+            kind,
+            signal_name: name.to_string(),
+            signal,
+        })
+    }
+
+    fn compute(&self, sim: &Simulation) -> f64 {
+        let y = |s: usize| match self.signal {
+            Signal::State(i) => sim.states[s][i],
+            Signal::Output(i) => sim.outputs[s][i],
+        };
+        let n = sim.times.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        match self.kind {
+            MetricKind::MaxAbs => (0..n).map(|s| y(s).abs()).fold(0.0, |a: f64, b| {
+                if b.is_nan() || a.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(b)
+                }
+            }),
+            MetricKind::Final => y(n - 1),
+            MetricKind::Rms => {
+                let span = sim.times[n - 1] - sim.times[0];
+                if n == 1 || span <= 0.0 {
+                    return y(0).abs();
+                }
+                let integral: f64 = (1..n)
+                    .map(|s| {
+                        0.5 * (y(s - 1).powi(2) + y(s).powi(2)) * (sim.times[s] - sim.times[s - 1])
+                    })
+                    .sum();
+                (integral / span).sqrt()
+            }
+        }
+    }
+}
+
+/// A group's verdict at one point.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct GroupResult {
+    /// The maximum boundary RA (`None`: no boundary bond could be measured).
+    pub max_ra: Option<f64>,
+    /// The bond and the junction where it occurs.
+    pub bond: Option<String>,
+    pub junction: Option<String>,
+    /// `max_ra < threshold`: the group may be removed (the rigid model is valid).
+    pub valid: Option<bool>,
+}
+
+/// What one point gave.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct PointResult {
+    /// Aligned with `ModelInfo::groups`; empty when the point failed.
+    pub groups: Vec<GroupResult>,
+    /// Aligned with the sweep's metrics; empty when the point failed.
+    pub metrics: Vec<f64>,
+    /// Accepted solver steps (`None` when the run did not start).
+    pub steps: Option<usize>,
+    /// Why the point failed (`None`: it did not).
+    pub error: Option<String>,
+}
+
+/// Evaluates points of one sweep.
+pub struct Evaluator<'a> {
+    pub model: &'a dyn Model,
+    /// `--set` overrides, the base of every point.
+    pub base: Vec<Option<f64>>,
+    /// The swept parameters' indices, aligned with a point's values.
+    pub parameters: Vec<usize>,
+    pub sim: SimulateArgs,
+    pub from: Option<f64>,
+    pub to: Option<f64>,
+    pub threshold: f64,
+    pub metrics: Vec<Metric>,
+}
+
+impl Evaluator<'_> {
+    /// Runs one point. Never panics; see the module documentation.
+    pub fn evaluate(&self, values: &[f64]) -> PointResult {
+        match catch_unwind(AssertUnwindSafe(|| self.run(values))) {
+            Ok(r) => r,
+            Err(panic) => {
+                let message = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                failed(None, format!("the model panicked: {message}"))
+            }
+        }
+    }
+
+    fn run(&self, values: &[f64]) -> PointResult {
+        let info = self.model.info();
+        let mut overrides = self.base.clone();
+        for (&p, &v) in self.parameters.iter().zip(values) {
+            overrides[p] = Some(v);
+        }
+        let k = self.model.prepare(&overrides);
+        let args = with_model_defaults(&self.sim, info, &k);
+        let t_end = args.t_end.unwrap_or(DEFAULT_END_TIME);
+        let window = (self.from.unwrap_or(0.0), self.to.unwrap_or(t_end));
+        let options = solve_options(&args, Some(window));
+        let sim = match simulate(self.model, &k, &options) {
+            Ok(s) => s,
+            Err(e) => return failed(None, e.to_string()),
+        };
+        let steps = Some(sim.stats.steps);
+        if let Some(f) = &sim.failure {
+            return failed(steps, f.to_string());
+        }
+        let report = analyze(
+            info,
+            &sim.measurement,
+            &AnalysisOptions {
+                threshold: self.threshold,
+            },
+        );
+        let groups = report
+            .groups
+            .iter()
+            .map(|g| GroupResult {
+                max_ra: g.max_ra,
+                bond: g.bond.clone(),
+                junction: g.junction.clone(),
+                valid: g.max_ra.map(|r| r < self.threshold),
+            })
+            .collect();
+        let mut metrics = Vec::with_capacity(self.metrics.len());
+        for m in &self.metrics {
+            let v = m.compute(&sim);
+            if !v.is_finite() {
+                return failed(steps, format!("metric {} is not finite ({v})", m.column()));
+            }
+            metrics.push(v);
+        }
+        PointResult {
+            groups,
+            metrics,
+            steps,
+            error: None,
+        }
+    }
+}
+
+fn failed(steps: Option<usize>, message: String) -> PointResult {
+    PointResult {
+        steps,
+        error: Some(message),
+        ..PointResult::default()
+    }
+}
