@@ -30,6 +30,9 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Simulate a model and report bond activity, conditioning and partitions.
     Activity(cmd::activity::Args),
+    /// Run a model over a parameter grid: activity verdicts per point, maps; `sweep
+    /// merge` joins shards.
+    Sweep(cmd::sweep::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
     Beam(cmd::beam::Args),
 }
@@ -43,6 +46,7 @@ fn main() -> ExitCode {
         Command::Build(args) => cmd::build::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Activity(args) => cmd::activity::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
         Command::Beam(args) => cmd::beam::run(args),
     }
 }

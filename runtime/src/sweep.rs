@@ -198,7 +198,9 @@ struct Plan<'a> {
 fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> {
     let info = model.info();
     let Some(dir) = args.output.clone() else {
-        return Err("-o DIR is required: the folder for points.csv, timing.csv and sweep.json".into());
+        return Err(
+            "-o DIR is required: the folder for points.csv, timing.csv and sweep.json".into(),
+        );
     };
     let base = parse_overrides(info, &args.set)?;
     let fixed: Vec<usize> = (0..base.len()).filter(|&i| base[i].is_some()).collect();
@@ -373,7 +375,10 @@ pub fn run_sweep(model: &dyn Model, args: &SweepArgs) -> ExitCode {
         }
         Ok(None) => {
             if args.resume && !args.quiet {
-                eprintln!("note: nothing to resume in {}: starting the sweep", dir.display());
+                eprintln!(
+                    "note: nothing to resume in {}: starting the sweep",
+                    dir.display()
+                );
             }
             let start = [
                 (dir.join("points.csv"), header.clone()),
@@ -669,12 +674,22 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepRecord, String> {
             ));
         }
         for l in lines {
-            let p = l.split(',').next().unwrap_or("").parse().unwrap_or(usize::MAX);
+            let p = l
+                .split(',')
+                .next()
+                .unwrap_or("")
+                .parse()
+                .unwrap_or(usize::MAX);
             rows.push((p, l.to_string()));
         }
         let t = read("timing.csv")?;
         for l in files::complete_lines(&t).1 {
-            let p = l.split(',').next().unwrap_or("").parse().unwrap_or(usize::MAX);
+            let p = l
+                .split(',')
+                .next()
+                .unwrap_or("")
+                .parse()
+                .unwrap_or(usize::MAX);
             timing.push((p, l.to_string()));
         }
     }

@@ -8,6 +8,7 @@ pub mod check;
 pub mod dot;
 pub mod equations;
 pub mod simulate;
+pub mod sweep;
 
 use bgc_lang::interpret::Interpreter;
 use std::path::Path;

@@ -237,7 +237,11 @@ pub fn parse_rows(text: &str, parameters: usize, groups: usize) -> Result<Vec<Ro
         let index: usize = field(0).parse().map_err(|_| bad("no point index"))?;
         let mut values = Vec::with_capacity(parameters);
         for c in 1..=parameters {
-            values.push(field(c).parse().map_err(|_| bad("a parameter is not a number"))?);
+            values.push(
+                field(c)
+                    .parse()
+                    .map_err(|_| bad("a parameter is not a number"))?,
+            );
         }
         let mut gs = Vec::with_capacity(groups);
         for g in 0..groups {
@@ -247,7 +251,11 @@ pub fn parse_rows(text: &str, parameters: usize, groups: usize) -> Result<Vec<Ro
                 max_ra: if field(c).is_empty() {
                     None
                 } else {
-                    Some(field(c).parse().map_err(|_| bad("max_ra is not a number"))?)
+                    Some(
+                        field(c)
+                            .parse()
+                            .map_err(|_| bad("max_ra is not a number"))?,
+                    )
                 },
                 bond: opt(field(c + 1)),
                 junction: opt(field(c + 2)),

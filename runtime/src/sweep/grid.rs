@@ -137,9 +137,7 @@ pub fn parse_grid(spec: &str) -> Result<(String, Spacing, Vec<f64>), String> {
                 ));
             }
             if spacing == Spacing::Log && start <= 0.0 {
-                return Err(format!(
-                    "{what}: a log grid needs START > 0, got {start}"
-                ));
+                return Err(format!("{what}: a log grid needs START > 0, got {start}"));
             }
             spaced(spacing, start, stop, count)
         }
@@ -212,7 +210,11 @@ pub fn from_grids(
                 "--grid {spec}: `{name}` has a grid already; give each parameter one --grid"
             ));
         }
-        let spec_text = spec.split_once('=').map_or("", |(_, r)| r).trim().to_string();
+        let spec_text = spec
+            .split_once('=')
+            .map_or("", |(_, r)| r)
+            .trim()
+            .to_string();
         axes.push(Axis {
             name,
             parameter: p,
@@ -226,7 +228,9 @@ pub fn from_grids(
         return Err(errors.join("\n"));
     }
     if axes.is_empty() {
-        return Err("nothing to sweep: give at least one --grid NAME=SPEC or --points FILE.csv".into());
+        return Err(
+            "nothing to sweep: give at least one --grid NAME=SPEC or --points FILE.csv".into(),
+        );
     }
     let total = axes
         .iter()
@@ -325,9 +329,9 @@ pub fn from_file(
             continue;
         }
         if record.len() != names.len() {
-            let missing = names.get(record.len()).map_or(String::new(), |n| {
-                format!(" (no value for column `{n}`)")
-            });
+            let missing = names
+                .get(record.len())
+                .map_or(String::new(), |n| format!(" (no value for column `{n}`)"));
             return Err(format!(
                 "--points {file}, line {line}: {} values for {} columns{missing}; every row needs one value per column",
                 record.len(),
@@ -355,7 +359,9 @@ pub fn from_file(
         }
     }
     if values.is_empty() {
-        return Err(format!("--points {file}: the file has no points, only a header"));
+        return Err(format!(
+            "--points {file}: the file has no points, only a header"
+        ));
     }
     Ok(Points {
         names,

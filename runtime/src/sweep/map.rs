@@ -52,9 +52,8 @@ impl Field<'_> {
         // Strictly outside the points' index range: the padding the crate adds around
         // the grid to close its rings.
         let eps = 1e-9;
-        let outside = |p: &[f64; 2]| {
-            p[0] < -eps || p[0] > xmax + eps || p[1] < -eps || p[1] > ymax + eps
-        };
+        let outside =
+            |p: &[f64; 2]| p[0] < -eps || p[0] > xmax + eps || p[1] < -eps || p[1] > ymax + eps;
         let mut out = Vec::new();
         for line in lines {
             for ring in line.geometry().0.iter() {
@@ -116,7 +115,13 @@ impl Field<'_> {
         }
         let cols = table[0].len();
         let width: Vec<usize> = (0..cols)
-            .map(|c| table.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
+            .map(|c| {
+                table
+                    .iter()
+                    .map(|r| r[c].chars().count())
+                    .max()
+                    .unwrap_or(0)
+            })
             .collect();
         let mut s = format!(
             "group `{}`: max RA (* at or above the threshold {}, - no value)\n",
@@ -237,7 +242,10 @@ impl Field<'_> {
         let t = self.threshold;
         if t > 0.0 {
             let y = bar_h - (bar_h as f64 * ((t.log10() + 3.0) / 3.0).clamp(0.0, 1.0)) as i32;
-            legend.draw(&PathElement::new(vec![(0, y), (22, y)], BLUE.stroke_width(3)))?;
+            legend.draw(&PathElement::new(
+                vec![(0, y), (22, y)],
+                BLUE.stroke_width(3),
+            ))?;
         }
         let _ = w;
         let notes = [
@@ -294,7 +302,11 @@ fn short(v: f64) -> String {
 /// Light yellow (RA 0.001 and below) to dark red (RA 1), logarithmic.
 fn colour(ra: f64) -> RGBColor {
     let s = ((ra.max(1e-3).log10() + 3.0) / 3.0).clamp(0.0, 1.0);
-    let stops = [(255.0, 255.0, 204.0), (253.0, 141.0, 60.0), (128.0, 0.0, 38.0)];
+    let stops = [
+        (255.0, 255.0, 204.0),
+        (253.0, 141.0, 60.0),
+        (128.0, 0.0, 38.0),
+    ];
     let (a, b, f) = if s < 0.5 {
         (stops[0], stops[1], s * 2.0)
     } else {
@@ -348,7 +360,10 @@ mod tests {
         // It runs across the whole grid, from the first y value to the last.
         let lo = ys.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        assert!((lo - 10.0).abs() < 1e-9 && (hi - 30.0).abs() < 1e-9, "{lines:?}");
+        assert!(
+            (lo - 10.0).abs() < 1e-9 && (hi - 30.0).abs() < 1e-9,
+            "{lines:?}"
+        );
         let pivot = f.pivot();
         assert!(pivot.contains("0.300*"), "{pivot}");
         assert!(pivot.contains("0.200 "), "{pivot}");

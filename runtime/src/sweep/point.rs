@@ -15,7 +15,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use serde::{Deserialize, Serialize};
 
 use crate::activity::{analyze, AnalysisOptions};
-use crate::cli::{did_you_mean, solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME};
+use crate::cli::{
+    did_you_mean, solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME,
+};
 use crate::model::{Model, ModelInfo};
 use crate::solve::{simulate, Simulation};
 
@@ -249,5 +251,43 @@ fn failed(steps: Option<usize>, message: String) -> PointResult {
         steps,
         error: Some(message),
         ..PointResult::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::activity::BondMeasurement;
+    use crate::solve::SolveStats;
+
+    /// `y = sin t` sampled on [0, 2 pi]: max |y| = 1, rms = 1 / sqrt 2, final 0.
+    #[test]
+    fn metrics_of_a_sine_match_their_closed_forms() {
+        let n = 2001;
+        let times: Vec<f64> = (0..n)
+            .map(|i| 2.0 * std::f64::consts::PI * i as f64 / (n - 1) as f64)
+            .collect();
+        let sim = Simulation {
+            outputs: times.iter().map(|t| vec![t.sin()]).collect(),
+            states: times.iter().map(|_| vec![0.0]).collect(),
+            times,
+            measurement: BondMeasurement {
+                t_from: 0.0,
+                t_to: 0.0,
+                activity: vec![],
+                work: vec![],
+                stored_energy_change: vec![],
+            },
+            stats: SolveStats::default(),
+            failure: None,
+        };
+        let m = |kind| Metric {
+            kind,
+            signal_name: "y".into(),
+            signal: Signal::Output(0),
+        };
+        assert!((m(MetricKind::MaxAbs).compute(&sim) - 1.0).abs() < 1e-5);
+        assert!((m(MetricKind::Rms).compute(&sim) - 0.5f64.sqrt()).abs() < 1e-6);
+        assert!(m(MetricKind::Final).compute(&sim).abs() < 1e-12);
     }
 }

@@ -1,0 +1,597 @@
+//! Parameter sweeps (`sweep` of the simulator command line, `bgc sweep`): points
+//! against the hand-written beam vehicle, reproducibility across `--jobs`, shards and a
+//! real `kill -9` with `--resume`, failed points, and the usage errors.
+//!
+//! In-process sweeps run the generated beam model of `bgc-codegen-example` through
+//! `bgc_runtime::cli::main_with_args` (the simulator's own command line); the kill test
+//! runs the `bgc` binary with `--interpret` (one process to kill), and one test builds
+//! and runs the compiled simulator as a user does.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use bgc_codegen_example::registry::ENTRIES;
+use bgc_reference_models::beam_vehicle::BeamVehicle;
+use bgc_runtime::solve::{simulate, Method, Output as Samples, SolveOptions};
+use bgc_runtime::{Model, ModelInfo};
+
+fn generated(module: &str) -> &'static dyn Model {
+    ENTRIES
+        .iter()
+        .find(|e| e.module == module)
+        .and_then(|e| e.model.ok())
+        .unwrap_or_else(|| panic!("{module} is in the registry"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgc-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Runs `sweep ARGS -o DIR` on `model` in this process.
+fn sweep(model: &dyn Model, args: &[&str], dir: &Path) -> ExitCode {
+    let mut words = vec!["sim", "sweep", "--quiet", "-o", dir.to_str().unwrap()];
+    words.extend_from_slice(args);
+    bgc_runtime::cli::main_with_args(model, words)
+}
+
+fn read(path: impl AsRef<Path>) -> String {
+    std::fs::read_to_string(path.as_ref())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.as_ref().display()))
+}
+
+/// The rows of a `points.csv` as maps from column to field.
+fn rows(dir: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(dir.join("points.csv")).unwrap();
+    let header = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            header
+                .iter()
+                .zip(rec.iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn bgc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the bgc binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// `maxRA_flex` by the spec's definition (models.md), from the bond activities of a
+/// run: at each point 0-junction, the activity of each bond to a flexible-mode TF over
+/// the largest activity at that junction; the maximum over points and modes.
+fn max_ra_flex(info: &ModelInfo, activity: &[f64]) -> f64 {
+    let mut best: f64 = 0.0;
+    for p in ["frame.F", "frame.G", "frame.load"] {
+        let j = info.element_index(p).expect(p);
+        let bonds = &info.elements[j].bonds;
+        let a_max = bonds.iter().map(|&b| activity[b]).fold(0.0, f64::max);
+        for &b in bonds {
+            let bond = &info.bonds[b];
+            let other = if bond.from == j { bond.to } else { bond.from };
+            if info.elements[other].name.starts_with(&format!("{p}_mode[")) {
+                best = best.max(activity[b] / a_max);
+            }
+        }
+    }
+    best
+}
+
+#[test]
+fn beam_sweep_points_agree_with_the_hand_written_model() {
+    // Two payloads by two road frequencies that straddle the validity boundary (near
+    // 9.5 rad/s), over the spec's 20 s.
+    let args = [
+        "--grid",
+        "m_L=20,250",
+        "--grid",
+        "omega=5,11",
+        "--t-end",
+        "20",
+        "--rtol",
+        "1e-8",
+        "--atol",
+        "1e-11",
+    ];
+    let bgc_dir = temp_dir("reference-bgc");
+    let ref_dir = temp_dir("reference-hand");
+    let reference = BeamVehicle::default();
+    assert_eq!(
+        sweep(generated("file_beam"), &args, &bgc_dir),
+        ExitCode::SUCCESS
+    );
+    assert_eq!(sweep(&reference, &args, &ref_dir), ExitCode::SUCCESS);
+    let (b, r) = (rows(&bgc_dir), rows(&ref_dir));
+    assert_eq!(b.len(), 4);
+    let mut verdicts = Vec::new();
+    for (pb, pr) in b.iter().zip(&r) {
+        assert_eq!((&pb["m_L"], &pb["omega"]), (&pr["m_L"], &pr["omega"]));
+        let (rb, rr): (f64, f64) = (
+            pb["flexible.max_ra"].parse().unwrap(),
+            pr["flexible.max_ra"].parse().unwrap(),
+        );
+        assert!(
+            (rb - rr).abs() <= 1e-5 * rr,
+            "m_L {} omega {}: bgc {rb} vs hand-written {rr}",
+            pb["m_L"],
+            pb["omega"]
+        );
+        assert_eq!(pb["flexible.valid"], pr["flexible.valid"]);
+        assert_eq!(pb["flexible.valid"], (rb < 0.05).to_string());
+        verdicts.push(pb["flexible.valid"].clone());
+        // The sweep's point is the run of the hand-written model with those
+        // parameters, measured by the spec's definition directly.
+        let info = reference.info();
+        let mut o = vec![None; info.parameters.len()];
+        o[info.parameter_index("m_L").unwrap()] = Some(pr["m_L"].parse().unwrap());
+        o[info.parameter_index("omega").unwrap()] = Some(pr["omega"].parse().unwrap());
+        let k = reference.prepare(&o);
+        let sim = simulate(
+            &reference,
+            &k,
+            &SolveOptions {
+                method: Method::Bdf,
+                rtol: 1e-8,
+                atol: 1e-11,
+                t_end: 20.0,
+                output: Samples::Grid(0.02),
+                max_step: Some(0.02),
+                ..SolveOptions::default()
+            },
+        )
+        .unwrap();
+        let direct = max_ra_flex(info, &sim.measurement.activity);
+        assert!((direct - rr).abs() <= 1e-9 * rr, "{direct} vs {rr}");
+    }
+    // Valid at 5 rad/s, not at 11 rad/s, for both payloads: the parameters reached the
+    // runs.
+    assert_eq!(verdicts, ["true", "false", "true", "false"]);
+}
+
+#[test]
+fn points_csv_is_the_same_with_one_or_two_threads_and_sharded() {
+    let model = generated("file_beam");
+    let args = [
+        "--grid",
+        "m_L=log:1:300:3",
+        "--grid",
+        "omega=4:12:4",
+        "--set",
+        "t_end=3",
+        "--metric",
+        "max_abs:a_payload",
+        "--metric",
+        "final:F_front",
+    ];
+    let one = temp_dir("jobs1");
+    let two = temp_dir("jobs2");
+    let mut a1 = args.to_vec();
+    a1.extend(["--jobs", "1"]);
+    let mut a2 = args.to_vec();
+    a2.extend(["--jobs", "2"]);
+    assert_eq!(sweep(model, &a1, &one), ExitCode::SUCCESS);
+    assert_eq!(sweep(model, &a2, &two), ExitCode::SUCCESS);
+    let p1 = read(one.join("points.csv"));
+    assert_eq!(p1, read(two.join("points.csv")));
+    assert_eq!(p1.lines().count(), 1 + 12);
+    assert!(p1.lines().next().unwrap().contains("max_abs:a_payload"));
+    // The metrics are those of the point's own run.
+    let info = model.info();
+    for row in rows(&one).iter().step_by(5) {
+        let mut o = vec![None; info.parameters.len()];
+        for p in ["m_L", "omega"] {
+            o[info.parameter_index(p).unwrap()] = Some(row[p].parse().unwrap());
+        }
+        o[info.parameter_index("t_end").unwrap()] = Some(3.0);
+        let k = model.prepare(&o);
+        let options = SolveOptions {
+            t_end: 3.0,
+            output: Samples::Grid(0.003),
+            max_step: Some(0.003),
+            ..SolveOptions::default()
+        };
+        let sim = simulate(model, &k, &options).unwrap();
+        let a = info.output_index("a_payload").unwrap();
+        let f = info.output_index("F_front").unwrap();
+        let max_abs = sim.outputs.iter().map(|y| y[a].abs()).fold(0.0, f64::max);
+        let last = sim.outputs.last().unwrap()[f];
+        assert_eq!(row["max_abs:a_payload"], max_abs.to_string());
+        assert_eq!(row["final:F_front"], last.to_string());
+    }
+
+    // Three shards, merged, give the unsharded files.
+    let mut shard_dirs = Vec::new();
+    for i in 1..=3 {
+        let d = temp_dir(&format!("shard{i}"));
+        let mut a = args.to_vec();
+        let s = format!("{i}/3");
+        a.extend(["--shard", &s]);
+        assert_eq!(sweep(model, &a, &d), ExitCode::SUCCESS);
+        assert_eq!(read(d.join("points.csv")).lines().count(), 1 + 4);
+        shard_dirs.push(d);
+    }
+    let merged = temp_dir("merged");
+    let dirs: Vec<PathBuf> = shard_dirs.clone();
+    assert_eq!(
+        bgc_runtime::sweep::run_merge(&dirs, &merged),
+        ExitCode::SUCCESS
+    );
+    assert_eq!(read(merged.join("points.csv")), p1);
+    for map in ["map_flexible.svg", "map_frame.flexible.svg"] {
+        assert_eq!(read(merged.join(map)), read(one.join(map)), "{map}");
+    }
+    let summary = |d: &Path| {
+        let v: serde_json::Value = serde_json::from_str(&read(d.join("sweep.json"))).unwrap();
+        (v["summary"].clone(), v["complete"].clone())
+    };
+    assert_eq!(summary(&merged), summary(&one));
+    assert_eq!(summary(&one).1, true);
+    assert_eq!(read(merged.join("timing.csv")).lines().count(), 13);
+
+    // A missing shard is refused by name.
+    let two_of_three = &shard_dirs[..2];
+    let out = bgc(&[
+        "sweep",
+        "merge",
+        two_of_three[0].to_str().unwrap(),
+        two_of_three[1].to_str().unwrap(),
+        "-o",
+        temp_dir("merged-missing").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("3/3 missing"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn a_failed_point_is_recorded_and_the_sweep_goes_on() {
+    // A payload of zero mass makes the velocity p / m_L infinite at once.
+    let dir = temp_dir("failed");
+    let code = sweep(
+        generated("file_beam"),
+        &["--grid", "m_L=0,100", "--set", "t_end=1"],
+        &dir,
+    );
+    assert_eq!(code, ExitCode::from(1), "some points failed");
+    let r = rows(&dir);
+    assert_eq!(r.len(), 2);
+    assert_eq!(r[0]["status"], "failed");
+    assert!(!r[0]["error"].is_empty());
+    assert_eq!(r[0]["flexible.max_ra"], "");
+    assert_eq!(r[1]["status"], "ok");
+    assert!(r[1]["flexible.max_ra"].parse::<f64>().unwrap() > 0.0);
+    let v: serde_json::Value = serde_json::from_str(&read(dir.join("sweep.json"))).unwrap();
+    assert_eq!(v["summary"]["failed"], 1);
+    assert_eq!(v["summary"]["ok"], 1);
+}
+
+/// Waits until `path` has at least `n` complete lines.
+fn wait_for_lines(path: &Path, n: usize, child: &mut std::process::Child) {
+    let start = Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(path)
+            .map(|t| t.matches('\n').count())
+            .unwrap_or(0);
+        if lines >= n {
+            return;
+        }
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("the sweep ended ({status}) before it wrote {n} lines");
+        }
+        assert!(start.elapsed() < Duration::from_secs(300), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_sweep_killed_with_sigkill_and_resumed_equals_an_uninterrupted_one() {
+    let full = temp_dir("uninterrupted");
+    let killed = temp_dir("killed");
+    let args = |dir: &Path| -> Vec<String> {
+        [
+            "sweep",
+            "models/beam.bg",
+            "--interpret",
+            "--quiet",
+            "--grid",
+            "m_L=10:300:4",
+            "--grid",
+            "omega=2:12:6",
+            "--set",
+            "t_end=2",
+            "--jobs",
+            "2",
+            "-o",
+            dir.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let run = |words: &[String]| {
+        Command::new(env!("CARGO_BIN_EXE_bgc"))
+            .args(words)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let out = run(&args(&full)).wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let expected = read(full.join("points.csv"));
+    assert_eq!(expected.lines().count(), 25);
+
+    // A real SIGKILL once a few rows are written.
+    let mut child = run(&args(&killed));
+    wait_for_lines(&killed.join("points.csv"), 4, &mut child);
+    child.kill().unwrap(); // SIGKILL on Unix
+    let _ = child.wait();
+    let partial = read(killed.join("points.csv"));
+    assert!(
+        partial.lines().count() < 25,
+        "killed before the end ({} lines)",
+        partial.lines().count()
+    );
+    // As if the kill had cut a row in half.
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(killed.join("points.csv"))
+        .unwrap();
+    std::io::Write::write_all(&mut f, b"23,300,9.99,0.1").unwrap();
+    drop(f);
+
+    // The same command again without --resume is refused; with it, it finishes.
+    let again = run(&args(&killed)).wait_with_output().unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    assert!(
+        text(&again.stderr).contains("--resume"),
+        "{}",
+        text(&again.stderr)
+    );
+    let mut resume = args(&killed);
+    resume.push("--resume".into());
+    let out = run(&resume).wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_eq!(read(killed.join("points.csv")), expected);
+    assert_eq!(read(killed.join("timing.csv")).lines().count(), 25);
+    assert_eq!(
+        read(killed.join("map_flexible.svg")),
+        read(full.join("map_flexible.svg"))
+    );
+
+    // A resume with another threshold is refused, naming it.
+    let mut other = resume.clone();
+    other.extend(["--threshold".into(), "0.1".into()]);
+    let out = run(&other).wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("description.threshold: 0.05 before, 0.1 now"),
+        "{err}"
+    );
+}
+
+/// Runs `bgc sweep models/beam.bg --interpret ARGS -o <tmp>` and returns exit code and
+/// standard error.
+fn sweep_error(args: &[&str]) -> (Option<i32>, String) {
+    let dir = temp_dir("usage");
+    let mut words = vec!["sweep", "models/beam.bg", "--interpret", "-o"];
+    let d = dir.to_str().unwrap().to_string();
+    words.push(&d);
+    words.extend_from_slice(args);
+    let out = bgc(&words);
+    assert!(
+        !dir.join("points.csv").exists(),
+        "{args:?}: nothing runs on a usage error"
+    );
+    (out.status.code(), text(&out.stderr))
+}
+
+#[test]
+fn bad_sweeps_are_usage_errors_that_say_what_to_do() {
+    let points = temp_dir("points-files");
+    std::fs::create_dir_all(&points).unwrap();
+    let unknown_column = points.join("unknown.csv");
+    std::fs::write(&unknown_column, "m_L,omegaa\n1,2\n").unwrap();
+    let missing_column = points.join("missing.csv");
+    std::fs::write(&missing_column, "m_L,omega\n1,2\n3\n").unwrap();
+    let unnamed_column = points.join("unnamed.csv");
+    std::fs::write(&unnamed_column, "m_L,,omega\n1,2,3\n").unwrap();
+    let cases: Vec<(Vec<&str>, &[&str])> = vec![
+        (vec!["--grid", "omega=1:12:0"], &["COUNT is 0"]),
+        (
+            vec!["--grid", "omega=12:1:5"],
+            &["START 12 is greater than STOP 1"],
+        ),
+        (
+            vec!["--grid", "m_l=1:2:3"],
+            &["unknown parameter `m_l`", "did you mean `m_L`?"],
+        ),
+        (
+            vec!["--grid", "n_flex=1,2,3"],
+            &["`n_flex` is a const", "--const n_flex=VALUE"],
+        ),
+        (
+            vec!["--grid", "omega=1:NaN:3"],
+            &["`NaN` is not a finite number"],
+        ),
+        (
+            vec!["--grid", "omega=1,inf"],
+            &["`inf` is not a finite number"],
+        ),
+        (
+            vec!["--points", unknown_column.to_str().unwrap()],
+            &["unknown parameter `omegaa`", "did you mean `omega`?"],
+        ),
+        (
+            vec!["--points", missing_column.to_str().unwrap()],
+            &["line 3", "no value for column `omega`"],
+        ),
+        (
+            vec!["--points", unnamed_column.to_str().unwrap()],
+            &["column 2", "has no name"],
+        ),
+        (
+            vec![
+                "--grid",
+                "m_L=0.1:300:30",
+                "--grid",
+                "omega=1:12:22",
+                "--max-points",
+                "500",
+            ],
+            &["30 x 22 = 660 points", "maximum of 500", "--max-points"],
+        ),
+        (
+            vec!["--grid", "omega=1:2:2", "--set", "omega=3"],
+            &["also given by --set"],
+        ),
+        (
+            vec!["--grid", "omega=1:2:2", "--metric", "max_abs:nothing"],
+            &["unknown output `nothing`"],
+        ),
+        (
+            vec!["--grid", "omega=1:2:2", "--shard", "4/3"],
+            &["--shard 4/3"],
+        ),
+    ];
+    for (args, expected) in cases {
+        let (code, err) = sweep_error(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        for e in expected {
+            assert!(err.contains(e), "{args:?}: `{e}` not in: {err}");
+        }
+    }
+}
+
+#[test]
+fn bgc_sweep_runs_the_compiled_simulator() {
+    // The path a user takes: bgc builds (or reuses) the simulator and hands it the
+    // sweep; its numbers are the interpreter's (codegen and interpreter agree to 1e-12
+    // on the equations).
+    let compiled = temp_dir("compiled");
+    let interpreted = temp_dir("interpreted");
+    let common = [
+        "--grid",
+        "m_L=50,200",
+        "--grid",
+        "omega=6,11",
+        "--set",
+        "t_end=3",
+        "--quiet",
+    ];
+    let run = |extra: &[&str], dir: &Path| {
+        let mut w = vec!["sweep", "models/beam.bg"];
+        w.extend_from_slice(extra);
+        w.extend_from_slice(&common);
+        let d = dir.to_str().unwrap().to_string();
+        w.extend(["-o", &d]);
+        bgc(&w)
+    };
+    let out = run(&[], &compiled);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let table = text(&out.stdout);
+    assert!(table.contains("group `flexible`"), "{table}");
+    assert!(table.contains("m_L \\ omega"), "{table}");
+    let out = run(&["--interpret"], &interpreted);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let (c, i) = (rows(&compiled), rows(&interpreted));
+    assert_eq!(c.len(), 4);
+    for (a, b) in c.iter().zip(&i) {
+        let (x, y): (f64, f64) = (
+            a["flexible.max_ra"].parse().unwrap(),
+            b["flexible.max_ra"].parse().unwrap(),
+        );
+        assert!((x - y).abs() <= 1e-8 * y, "{x} vs {y}");
+        assert_eq!(a["flexible.bond"], b["flexible.bond"]);
+    }
+    let record: serde_json::Value =
+        serde_json::from_str(&read(compiled.join("sweep.json"))).unwrap();
+    assert_eq!(record["description"]["model"]["file"], "models/beam.bg");
+    assert_eq!(record["command"][1], "sweep");
+    let svg = read(compiled.join("map_flexible.svg"));
+    assert!(svg.starts_with("<svg") && svg.contains("m_L [kg]") && svg.contains("omega [rad/s]"));
+}
+
+/// `studies/slurm/sweep.sh` through a real Slurm (a job array of shards, a merge job
+/// that depends on it) gives the unsharded `points.csv`. Runs where Slurm answers
+/// (`studies/slurm/local-cluster.sh` starts a single-node one); elsewhere it says so
+/// and checks nothing, the shard and merge logic being tested directly above.
+#[test]
+fn the_slurm_script_gives_the_unsharded_files() {
+    let up = Command::new("sinfo")
+        .args(["-h", "-o", "%T"])
+        .output()
+        .map(|o| o.status.success() && text(&o.stdout).contains("idle"))
+        .unwrap_or(false);
+    if !up {
+        eprintln!("no idle Slurm node here (studies/slurm/local-cluster.sh starts one): not run");
+        return;
+    }
+    let grid = [
+        "--grid",
+        "m_L=20,120,250",
+        "--grid",
+        "omega=5,11",
+        "--set",
+        "t_end=2",
+    ];
+    let plain = temp_dir("slurm-plain");
+    let mut w = vec!["sweep", "models/beam.bg", "--quiet", "-o"];
+    let p = plain.to_str().unwrap().to_string();
+    w.push(&p);
+    w.extend_from_slice(&grid);
+    let out = bgc(&w);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+
+    let slurm = temp_dir("slurm");
+    let out = Command::new("studies/slurm/sweep.sh")
+        .arg("4")
+        .arg(&slurm)
+        .arg("models/beam.bg")
+        .args(grid)
+        .env("BGC", env!("CARGO_BIN_EXE_bgc"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let start = Instant::now();
+    loop {
+        let done = std::fs::read_to_string(slurm.join("sweep.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| v["complete"] == true && v["summary"].is_object());
+        if done {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(600),
+            "the Slurm jobs did not finish; logs in {}",
+            slurm.display()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    assert_eq!(
+        read(slurm.join("points.csv")),
+        read(plain.join("points.csv"))
+    );
+    for i in 1..=4 {
+        assert!(slurm.join(format!("shard-{i}/points.csv")).is_file());
+    }
+}
