@@ -10,12 +10,16 @@
 //! - [`solve`]: integration with diffsol, bond activity integrated by the solver.
 //! - [`equilibrium`]: static equilibrium as an initial state.
 //! - [`activity`]: relative activity, conditioning, partitions, groups, power balance.
+//! - [`compare`]: residual sums of two models' outputs, integrated in one solve.
+//! - [`linearize`]: linearisation about an operating point, modes, frequencies.
 //! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
 
 pub mod activity;
 pub mod beam;
 pub mod cli;
+pub mod compare;
 pub mod equilibrium;
+pub mod linearize;
 pub mod math;
 pub mod model;
 pub mod scalar;
