@@ -30,6 +30,10 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Simulate a model and report bond activity, conditioning and partitions.
     Activity(cmd::activity::Args),
+    /// Residual sums of the outputs of two models run on the same inputs.
+    Compare(cmd::compare::Args),
+    /// Modes of a model linearised about an operating point.
+    Linearize(cmd::linearize::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
     Beam(cmd::beam::Args),
 }
@@ -44,5 +48,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Activity(args) => cmd::activity::run(args),
         Command::Beam(args) => cmd::beam::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
+        Command::Linearize(args) => cmd::linearize::run(args),
     }
 }

@@ -5,8 +5,10 @@ pub mod activity;
 pub mod beam;
 pub mod build;
 pub mod check;
+pub mod compare;
 pub mod dot;
 pub mod equations;
+pub mod linearize;
 pub mod simulate;
 
 use bgc_lang::interpret::Interpreter;
