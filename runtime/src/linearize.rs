@@ -38,6 +38,10 @@ pub const ZERO_TOL: f64 = 1e-7;
 /// States whose participation is at least this fraction of the largest dominate a mode.
 pub const DOMINANT_FRACTION: f64 = 0.3;
 
+/// Eigenvalues closer than this (relative to the balanced matrix's norm) are one
+/// repeated eigenvalue, whose modes get orthogonal eigenvectors.
+const CLUSTER_TOL: f64 = 1e-8;
+
 /// Where to linearise.
 #[derive(Clone, Debug, PartialEq)]
 pub enum OperatingPoint {
@@ -349,12 +353,15 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<(Vec<Complex<f64>>, f64), Lineari
     Ok((eig.iter().copied().collect(), norm))
 }
 
-/// A solution of `(M - sigma I) v = b`, repeated: inverse iteration towards the
-/// eigenvector of the eigenvalue nearest `sigma`.
+/// Repeated solutions of `(M - sigma I) v = b`: inverse iteration towards the
+/// eigenvector of the eigenvalue nearest `sigma`, kept orthogonal to `against`
+/// (orthonormal vectors already found for the same eigenvalue, so a repeated
+/// eigenvalue gets a basis of its eigenspace, not one vector several times).
 fn inverse_iteration(
     m: &DMatrix<f64>,
     sigma: Complex<f64>,
     seed: u64,
+    against: &[DVector<Complex<f64>>],
 ) -> Option<DVector<Complex<f64>>> {
     let n = m.nrows();
     let mut shifted: DMatrix<Complex<f64>> = m.map(|v| Complex::new(v, 0.0));
@@ -373,8 +380,16 @@ fn inverse_iteration(
         let u = (state >> 11) as f64 / (1u64 << 53) as f64;
         Complex::new(0.5 + u, 0.25 - 0.5 * u)
     });
+    let orthogonalise = |v: &mut DVector<Complex<f64>>| {
+        for u in against {
+            let projection = u.dotc(v);
+            *v -= u * projection;
+        }
+    };
+    orthogonalise(&mut v);
     for _ in 0..4 {
-        let w = lu.solve(&v)?;
+        let mut w = lu.solve(&v)?;
+        orthogonalise(&mut w);
         let norm = w.norm();
         if !(norm.is_finite() && norm > 0.0) {
             return None;
@@ -384,25 +399,32 @@ fn inverse_iteration(
     Some(v)
 }
 
-/// The right and left eigenvectors of `a` for `lambda`.
+/// Right and left eigenvectors of one eigenvalue (unit norm).
+type EigenPair = (DVector<Complex<f64>>, DVector<Complex<f64>>);
+
+/// The right and left eigenvectors of `a` for `lambda`, orthogonal to those of
+/// `same` (already found for the same eigenvalue).
 fn eigenvectors(
     a: &DMatrix<f64>,
     lambda: Complex<f64>,
     scale: f64,
-) -> Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)> {
+    same: &[EigenPair],
+) -> Option<EigenPair> {
     // The shift is moved off the eigenvalue, so the factorisation is not exactly
     // singular; the distance is far below any gap between distinct eigenvalues.
     let delta = 1e-10 * (scale + lambda.norm()).max(f64::MIN_POSITIVE);
     let sigma = lambda + Complex::new(delta, 0.5 * delta);
-    let v = inverse_iteration(a, sigma, 1)?;
-    let w = inverse_iteration(&a.transpose(), sigma, 2)?;
+    let seed = 2 * same.len() as u64;
+    let rights: Vec<_> = same.iter().map(|(v, _)| v.clone()).collect();
+    let lefts: Vec<_> = same.iter().map(|(_, w)| w.clone()).collect();
+    let v = inverse_iteration(a, sigma, seed + 1, &rights)?;
+    let w = inverse_iteration(&a.transpose(), sigma, seed + 2, &lefts)?;
     Some((v, w))
 }
 
-/// Normalised participation of every state in the mode of `lambda`.
-fn participation(a: &DMatrix<f64>, lambda: Complex<f64>, scale: f64) -> Vec<f64> {
-    let n = a.nrows();
-    let Some((v, w)) = eigenvectors(a, lambda, scale) else {
+/// Normalised participation of every state in a mode with eigenvectors `v`, `w`.
+fn participation(pair: Option<&EigenPair>, n: usize) -> Vec<f64> {
+    let Some((v, w)) = pair else {
         return vec![f64::NAN; n];
     };
     let wv: Complex<f64> = w.iter().zip(v.iter()).map(|(wi, vi)| wi * vi).sum();
@@ -423,6 +445,96 @@ fn participation(a: &DMatrix<f64>, lambda: Complex<f64>, scale: f64) -> Vec<f64>
     raw.iter().map(|p| p / sum).collect()
 }
 
+/// Eigenvectors of every kept eigenvalue. A repeated eigenvalue (a cluster closer than
+/// [`CLUSTER_TOL`], or all the zero ones) gets an orthonormal basis of its eigenspace,
+/// turned into the basis that is one on a few states and zero on the others of the
+/// cluster (so each mode names its own states), with left vectors dual to it.
+fn cluster_eigenvectors(
+    a: &DMatrix<f64>,
+    kept: &[(Complex<f64>, bool, bool)],
+    norm: f64,
+    zero_tol: f64,
+) -> Vec<Option<EigenPair>> {
+    let tol = (CLUSTER_TOL * norm).max(zero_tol);
+    let mut result: Vec<Option<EigenPair>> = vec![None; kept.len()];
+    let mut done = vec![false; kept.len()];
+    for i in 0..kept.len() {
+        if done[i] {
+            continue;
+        }
+        let members: Vec<usize> = (i..kept.len())
+            .filter(|&j| !done[j] && (kept[j].0 - kept[i].0).norm() <= tol)
+            .collect();
+        let mut found: Vec<EigenPair> = Vec::new();
+        for _ in &members {
+            match eigenvectors(a, kept[i].0, norm, &found) {
+                Some(p) => found.push(p),
+                None => break,
+            }
+        }
+        let found = if found.len() == members.len() && found.len() > 1 {
+            sparse_dual_basis(&found).unwrap_or(found)
+        } else {
+            found
+        };
+        for (slot, p) in members
+            .iter()
+            .zip(found.into_iter().map(Some).chain(std::iter::repeat(None)))
+        {
+            done[*slot] = true;
+            result[*slot] = p;
+        }
+    }
+    result
+}
+
+/// `V S^-1`, with `S` the rows of `V` picked by complete pivoting (so each vector is
+/// one on its own pivot state and zero on the others'), and the left vectors made dual
+/// to it (`W^T V = I`). `None` when either is singular (a defective eigenvalue).
+fn sparse_dual_basis(pairs: &[EigenPair]) -> Option<Vec<EigenPair>> {
+    let k = pairs.len();
+    let n = pairs[0].0.len();
+    let v = DMatrix::from_fn(n, k, |r, c| pairs[c].0[r]);
+    let w = DMatrix::from_fn(n, k, |r, c| pairs[c].1[r]);
+    // Complete pivoting on a copy picks k well-conditioned rows.
+    let mut work = v.clone();
+    let mut rows = Vec::with_capacity(k);
+    let mut cols_left: Vec<usize> = (0..k).collect();
+    for _ in 0..k {
+        let mut best = (0.0, 0, 0);
+        for r in (0..n).filter(|r| !rows.contains(r)) {
+            for (ci, &c) in cols_left.iter().enumerate() {
+                let m = work[(r, c)].norm();
+                if m > best.0 {
+                    best = (m, r, ci);
+                }
+            }
+        }
+        if best.0 == 0.0 {
+            return None;
+        }
+        let (r, c) = (best.1, cols_left.remove(best.2));
+        rows.push(r);
+        let pivot = work[(r, c)];
+        for &c2 in &cols_left {
+            let factor = work[(r, c2)] / pivot;
+            for rr in 0..n {
+                let sub = work[(rr, c)] * factor;
+                work[(rr, c2)] -= sub;
+            }
+        }
+    }
+    let s = DMatrix::from_fn(k, k, |r, c| v[(rows[r], c)]);
+    let v2 = &v * s.try_inverse()?;
+    let g = w.transpose() * &v2;
+    let w2 = &w * g.try_inverse()?.transpose();
+    Some(
+        (0..k)
+            .map(|c| (v2.column(c).into_owned(), w2.column(c).into_owned()))
+            .collect(),
+    )
+}
+
 /// The modes of `a` (the Jacobian of a model described by `info`).
 pub fn modes(info: &ModelInfo, a: &DMatrix<f64>) -> Result<Vec<Mode>, LinearizeError> {
     let n = a.nrows();
@@ -436,26 +548,34 @@ pub fn modes(info: &ModelInfo, a: &DMatrix<f64>) -> Result<Vec<Mode>, LinearizeE
     }
     let (eig, norm) = eigenvalues(a)?;
     let zero_tol = ZERO_TOL * norm;
-    let mut modes = Vec::new();
+    // One entry per mode: the eigenvalue (conjugates dropped, rounding residues
+    // cleaned), and whether it is zero or oscillatory.
+    let mut kept: Vec<(Complex<f64>, bool, bool)> = Vec::new();
     for lambda in eig {
-        if lambda.im < -zero_tol.max(1e-300) || !lambda.re.is_finite() || !lambda.im.is_finite() {
-            if !(lambda.re.is_finite() && lambda.im.is_finite()) {
-                return Err(LinearizeError::Numerical(format!(
-                    "an eigenvalue is not finite: {lambda}"
-                )));
-            }
+        if !(lambda.re.is_finite() && lambda.im.is_finite()) {
+            return Err(LinearizeError::Numerical(format!(
+                "an eigenvalue is not finite: {lambda}"
+            )));
+        }
+        if lambda.im < -zero_tol.max(1e-300) {
             continue; // the conjugate of a listed one
         }
-        let omega = lambda.norm();
-        let zero = omega <= zero_tol;
+        let zero = lambda.norm() <= zero_tol;
         let oscillatory = !zero && lambda.im > zero_tol.max(1e-300);
-        // A real eigenvalue's rounding residue in `im` is dropped.
-        let lambda = if oscillatory {
+        let lambda = if zero {
+            Complex::new(0.0, 0.0)
+        } else if oscillatory {
             lambda
         } else {
             Complex::new(lambda.re, 0.0)
         };
-        let shape = participation(a, lambda, norm);
+        kept.push((lambda, zero, oscillatory));
+    }
+    let pairs = cluster_eigenvectors(a, &kept, norm, zero_tol);
+    let mut modes = Vec::new();
+    for (&(lambda, zero, oscillatory), pair) in kept.iter().zip(&pairs) {
+        let omega = lambda.norm();
+        let shape = participation(pair.as_ref(), n);
         let largest = shape
             .iter()
             .copied()
@@ -641,11 +761,15 @@ mod tests {
         ]);
         let modes = modes(&info, &a).unwrap();
         assert_eq!(modes.len(), 3);
-        assert_eq!(modes[0].kind, modes[1].kind);
+        // A Jordan block: the eigenvector is the position (nothing depends on it), the
+        // generalised one the momentum (a free motion).
         assert!(modes[..2].iter().all(|m| m.natural_frequency_rad_s == 0.0));
-        assert!(modes[..2]
+        let mut kinds: Vec<(ModeKind, &str)> = modes[..2]
             .iter()
-            .all(|m| matches!(m.kind, ModeKind::Zero | ModeKind::RigidBody)));
+            .map(|m| (m.kind, m.dominant_states[0].as_str()))
+            .collect();
+        kinds.sort_by_key(|k| k.1);
+        assert_eq!(kinds, [(ModeKind::RigidBody, "p"), (ModeKind::Zero, "s")]);
         let lag = &modes[2];
         assert_eq!(lag.kind, ModeKind::Real);
         assert!((lag.eigenvalue.re + 4.0).abs() < 1e-12);
@@ -673,6 +797,53 @@ mod tests {
         let w = (k * (1.0 / m1 + 1.0 / m2)).sqrt();
         assert!((modes[1].natural_frequency_rad_s - w).abs() < 1e-10 * w);
         assert!(modes[1].damping_ratio.abs() < 1e-12);
+    }
+
+    #[test]
+    fn repeated_eigenvalues_get_one_mode_per_eigenvector() {
+        // Three coordinates nothing depends on, and two identical decoupled
+        // oscillators: each mode must name its own states, not the same ones twice.
+        let mut a = DMatrix::zeros(7, 7);
+        for b in 0..2 {
+            let (p, q) = (3 + 2 * b, 4 + 2 * b);
+            a[(p, q)] = -100.0;
+            a[(q, p)] = 1.0;
+        }
+        let info = info(&[
+            ("x1", StateKind::Integral),
+            ("x2", StateKind::Integral),
+            ("x3", StateKind::Integral),
+            ("p1", StateKind::Momentum),
+            ("q1", StateKind::Displacement),
+            ("p2", StateKind::Momentum),
+            ("q2", StateKind::Displacement),
+        ]);
+        let modes = modes(&info, &a).unwrap();
+        assert_eq!(modes.len(), 5, "{modes:?}");
+        let mut zero: Vec<String> = modes[..3]
+            .iter()
+            .map(|m| {
+                assert_eq!(m.kind, ModeKind::Zero);
+                assert_eq!(m.dominant_states.len(), 1, "{m:?}");
+                m.dominant_states[0].clone()
+            })
+            .collect();
+        zero.sort();
+        assert_eq!(zero, ["x1", "x2", "x3"]);
+        for m in &modes[3..] {
+            assert!((m.natural_frequency_rad_s - 10.0).abs() < 1e-9);
+        }
+        // The two oscillator modes span both oscillators between them.
+        let share = |m: &Mode, i: usize| m.shape[i] + m.shape[i + 1];
+        let (m1, m2) = (&modes[3], &modes[4]);
+        assert!(
+            (share(m1, 3) + share(m2, 3) - 1.0).abs() < 1e-6,
+            "{m1:?} {m2:?}"
+        );
+        assert!(
+            (share(m1, 5) + share(m2, 5) - 1.0).abs() < 1e-6,
+            "{m1:?} {m2:?}"
+        );
     }
 
     #[test]
