@@ -615,7 +615,12 @@ pub fn modes(info: &ModelInfo, a: &DMatrix<f64>) -> Result<Vec<Mode>, LinearizeE
             } else {
                 omega / (2.0 * std::f64::consts::PI)
             },
-            damping_ratio: if zero { f64::NAN } else { -lambda.re / omega },
+            // `+ 0.0` turns the `-0.0` of an undamped mode into `0.0`.
+            damping_ratio: if zero {
+                f64::NAN
+            } else {
+                -lambda.re / omega + 0.0
+            },
             dominant_states: dominant
                 .iter()
                 .map(|&i| info.states[i].name.clone())

@@ -23,7 +23,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use bgc_lang::interpret::Interpreter;
-use bgc_runtime::cli::{parse_overrides, solve_options, with_model_defaults, InitArg, SimulateArgs};
+use bgc_runtime::cli::{
+    parse_overrides, solve_options, with_model_defaults, InitArg, SimulateArgs,
+};
 use bgc_runtime::compare::{compare, match_outputs, Side};
 use bgc_runtime::solve::{Initial, Method, SolveError};
 use bgc_runtime::Model;
@@ -107,7 +109,11 @@ impl RunArgs {
 
 /// Compiles a model for the interpreter: `Err` is the exit code after the diagnostics
 /// were printed (2 for bad `--const` syntax, 1 for a model that does not compile).
-pub fn load_interpreted(file: &Path, consts: &[String], flag: &str) -> Result<Interpreter, ExitCode> {
+pub fn load_interpreted(
+    file: &Path,
+    consts: &[String],
+    flag: &str,
+) -> Result<Interpreter, ExitCode> {
     let consts = super::build::parse_consts(consts).map_err(|e| {
         eprintln!("error: {flag}: {e}");
         ExitCode::from(2)
@@ -292,8 +298,11 @@ fn write_table(
 fn write_csv(path: &Path, cmp: &bgc_runtime::compare::Comparison) -> std::io::Result<()> {
     let mut csv = csv::Writer::from_path(path).map_err(std::io::Error::other)?;
     let m = cmp.outputs.len();
-    let header = std::iter::once("time".to_string())
-        .chain(cmp.outputs.iter().flat_map(|o| [format!("A:{}", o.output), format!("B:{}", o.output)]));
+    let header = std::iter::once("time".to_string()).chain(
+        cmp.outputs
+            .iter()
+            .flat_map(|o| [format!("A:{}", o.output), format!("B:{}", o.output)]),
+    );
     csv.write_record(header).map_err(std::io::Error::other)?;
     let s = &cmp.simulation;
     for (t, y) in s.times.iter().zip(&s.outputs) {

@@ -24,7 +24,7 @@ use std::process::ExitCode;
 
 use bgc_runtime::cli::{parse_overrides, solve_options, with_model_defaults};
 use bgc_runtime::linearize::{
-    linearize, match_modes, output_matrix, LinearizeError, Linearization, Mode, ModeKind,
+    linearize, match_modes, output_matrix, Linearization, LinearizeError, Mode, ModeKind,
     OperatingPoint,
 };
 use bgc_runtime::Model;
