@@ -184,8 +184,8 @@ pub fn compare(
         let (mut max_abs_diff, mut t_max_diff) = (0.0_f64, 0.0);
         for (t, y) in sim.times.iter().zip(&sim.outputs) {
             let d = (y[j] - y[m + j]).abs();
-            // `!(d <= max)` also takes a NaN, so a broken output is not hidden.
-            if !(d <= max_abs_diff) {
+            // A NaN is taken too, so a broken output is not hidden.
+            if d > max_abs_diff || (d.is_nan() && !max_abs_diff.is_nan()) {
                 max_abs_diff = d;
                 t_max_diff = *t;
             }
