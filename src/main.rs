@@ -33,6 +33,10 @@ enum Command {
     /// Run a model over a parameter grid: activity verdicts per point, maps; `sweep
     /// merge` joins shards.
     Sweep(cmd::sweep::Args),
+    /// Residual sums of the outputs of two models run on the same inputs.
+    Compare(cmd::compare::Args),
+    /// Modes of a model linearised about an operating point.
+    Linearize(cmd::linearize::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
     Beam(cmd::beam::Args),
 }
@@ -48,5 +52,7 @@ fn main() -> ExitCode {
         Command::Activity(args) => cmd::activity::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
         Command::Beam(args) => cmd::beam::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
+        Command::Linearize(args) => cmd::linearize::run(args),
     }
 }

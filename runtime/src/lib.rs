@@ -13,11 +13,16 @@
 //! - [`sweep`]: parameter sweeps in one process, in parallel, resumable, sharded, with
 //!   maps.
 //! - [`cli`]: the standard simulator command line (`simulate`, `activity`, `sweep`).
+//! - [`compare`]: residual sums of two models' outputs, integrated in one solve.
+//! - [`linearize`]: linearisation about an operating point, modes, frequencies.
+//! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
 
 pub mod activity;
 pub mod beam;
 pub mod cli;
+pub mod compare;
 pub mod equilibrium;
+pub mod linearize;
 pub mod math;
 pub mod model;
 pub mod scalar;
