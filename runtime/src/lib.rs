@@ -11,10 +11,12 @@
 //! - [`equilibrium`]: static equilibrium as an initial state.
 //! - [`activity`]: relative activity, conditioning, partitions, groups, power balance.
 //! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
+//! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
 
 pub mod activity;
 pub mod beam;
 pub mod cli;
+pub mod doe;
 pub mod equilibrium;
 pub mod math;
 pub mod model;
