@@ -29,6 +29,9 @@ fn crossing(va: f64, vb: f64, level: f64) -> f64 {
 /// An edge of the lattice: its lower node and its direction (0 along i, 1 along j).
 type Edge = (i64, i64, u8);
 
+/// An edge of a cell: its id, the values at its ends, its origin and direction.
+type EdgeSpec = (Edge, f64, f64, [f64; 2], [f64; 2]);
+
 /// The level lines through the given cells (cell `(i, j)` has corners `(i, j)`,
 /// `(i+1, j)`, `(i, j+1)`, `(i+1, j+1)`), with node values from `value`. Returns
 /// polylines in lattice coordinates, joined across cells.
@@ -45,10 +48,22 @@ pub fn level_lines(
         let v01 = value(i, j + 1);
         let v11 = value(i + 1, j + 1);
         // Edges counter-clockwise: bottom, right, top, left.
-        let edges: [(Edge, f64, f64, [f64; 2], [f64; 2]); 4] = [
+        let edges: [EdgeSpec; 4] = [
             ((i, j, 0), v00, v10, [i as f64, j as f64], [1.0, 0.0]),
-            ((i + 1, j, 1), v10, v11, [(i + 1) as f64, j as f64], [0.0, 1.0]),
-            ((i, j + 1, 0), v01, v11, [i as f64, (j + 1) as f64], [1.0, 0.0]),
+            (
+                (i + 1, j, 1),
+                v10,
+                v11,
+                [(i + 1) as f64, j as f64],
+                [0.0, 1.0],
+            ),
+            (
+                (i, j + 1, 0),
+                v01,
+                v11,
+                [i as f64, (j + 1) as f64],
+                [1.0, 0.0],
+            ),
             ((i, j, 1), v00, v01, [i as f64, j as f64], [0.0, 1.0]),
         ];
         let mut cut: Vec<usize> = Vec::new();
@@ -102,7 +117,11 @@ fn join(segments: &[(Edge, Edge)], points: &HashMap<Edge, LatticePoint>) -> Vec<
         }
     }
     starts.sort();
-    let loops: Vec<(Edge, usize)> = segments.iter().enumerate().map(|(s, (a, _))| (*a, s)).collect();
+    let loops: Vec<(Edge, usize)> = segments
+        .iter()
+        .enumerate()
+        .map(|(s, (a, _))| (*a, s))
+        .collect();
     for (start, first) in starts.into_iter().chain(loops) {
         if used[first] {
             continue;
@@ -171,7 +190,11 @@ mod tests {
         let n = 41;
         let coord = |i: usize| -2.0 + 4.0 * i as f64 / (n - 1) as f64;
         let values: Vec<Vec<f64>> = (0..n)
-            .map(|i| (0..n).map(|j| coord(i).powi(2) + coord(j).powi(2)).collect())
+            .map(|i| {
+                (0..n)
+                    .map(|j| coord(i).powi(2) + coord(j).powi(2))
+                    .collect()
+            })
             .collect();
         let lines = grid_level_lines(&values, 1.0);
         assert_eq!(lines.len(), 1);

@@ -38,7 +38,12 @@ impl Design {
         Ok(self
             .coded
             .iter()
-            .map(|run| run.iter().zip(factors).map(|(c, f)| f.natural(*c)).collect())
+            .map(|run| {
+                run.iter()
+                    .zip(factors)
+                    .map(|(c, f)| f.natural(*c))
+                    .collect()
+            })
             .collect())
     }
 }
@@ -210,9 +215,7 @@ pub fn fractional_factorial(k: usize, generators: &[Generator]) -> Result<Design
 pub fn resolution(generators: &[Generator]) -> u32 {
     let masks: Vec<u32> = generators
         .iter()
-        .map(|g| {
-            g.word.iter().fold(1u32 << g.target, |m, &w| m ^ (1 << w))
-        })
+        .map(|g| g.word.iter().fold(1u32 << g.target, |m, &w| m ^ (1 << w)))
         .collect();
     (1u32..1 << masks.len())
         .map(|subset| {
@@ -332,7 +335,11 @@ pub fn box_behnken(k: usize, centre: usize) -> Result<Design, String> {
 pub fn thesis17() -> Design {
     let mut coded: Vec<Vec<f64>> = yates(2);
     coded.extend([[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]].map(Vec::from));
-    coded.extend(yates(2).into_iter().map(|r| r.iter().map(|c| 0.5 * c).collect()));
+    coded.extend(
+        yates(2)
+            .into_iter()
+            .map(|r| r.iter().map(|c| 0.5 * c).collect()),
+    );
     coded.extend([[0.0, -0.5], [0.5, 0.0], [0.0, 0.5], [-0.5, 0.0]].map(Vec::from));
     coded.push(vec![0.0, 0.0]);
     Design {
@@ -352,19 +359,23 @@ pub fn latin_hypercube(k: usize, n: usize, seed: u64) -> Result<Design, String> 
         return Err(format!("a Latin hypercube needs at least 2 runs, got {n}"));
     }
     let mut rng = SplitMix64(seed);
-    let mut coded = vec![vec![0.0; k]; n];
-    for j in 0..k {
-        let mut strata: Vec<usize> = (0..n).collect();
-        // Fisher-Yates.
-        for i in (1..n).rev() {
-            let r = (rng.next() % (i as u64 + 1)) as usize;
-            strata.swap(i, r);
-        }
-        for (run, s) in strata.into_iter().enumerate() {
-            let u = rng.unit();
-            coded[run][j] = 2.0 * (s as f64 + u) / n as f64 - 1.0;
-        }
-    }
+    let columns: Vec<Vec<f64>> = (0..k)
+        .map(|_| {
+            let mut strata: Vec<usize> = (0..n).collect();
+            // Fisher-Yates.
+            for i in (1..n).rev() {
+                let r = (rng.next() % (i as u64 + 1)) as usize;
+                strata.swap(i, r);
+            }
+            strata
+                .into_iter()
+                .map(|s| 2.0 * (s as f64 + rng.unit()) / n as f64 - 1.0)
+                .collect()
+        })
+        .collect();
+    let coded = (0..n)
+        .map(|run| columns.iter().map(|c| c[run]).collect())
+        .collect();
     Ok(Design {
         description: format!("Latin hypercube, {k} factors, {n} runs, seed {seed}"),
         coded,
@@ -532,7 +543,11 @@ mod tests {
             Generator::parse("E=-AC").unwrap(),
         ];
         let d = fractional_factorial(5, &gens).unwrap();
-        assert!(d.description.contains("resolution III"), "{}", d.description);
+        assert!(
+            d.description.contains("resolution III"),
+            "{}",
+            d.description
+        );
         assert!(d.coded.iter().all(|r| r[4] == -r[0] * r[2]));
     }
 
@@ -552,7 +567,10 @@ mod tests {
             ],
         )
         .unwrap_err();
-        assert!(e.contains("generated factors are D..E") || e.contains("two generators"), "{e}");
+        assert!(
+            e.contains("generated factors are D..E") || e.contains("two generators"),
+            "{e}"
+        );
         assert!(fractional_factorial(4, &[]).is_err());
     }
 
@@ -561,10 +579,26 @@ mod tests {
         let d = thesis17();
         assert_eq!(d.runs(), 17);
         let count = |f: &dyn Fn(f64, f64) -> bool| d.coded.iter().filter(|r| f(r[0], r[1])).count();
-        assert_eq!(count(&|x, y| x.abs() == 1.0 && y.abs() == 1.0), 4, "vertices");
-        assert_eq!(count(&|x, y| (x.abs() == 1.0) != (y.abs() == 1.0)), 4, "edges");
-        assert_eq!(count(&|x, y| x.abs() == 0.5 && y.abs() == 0.5), 4, "check blends");
-        assert_eq!(count(&|x, y| (x.abs() == 0.5) != (y.abs() == 0.5)), 4, "interior");
+        assert_eq!(
+            count(&|x, y| x.abs() == 1.0 && y.abs() == 1.0),
+            4,
+            "vertices"
+        );
+        assert_eq!(
+            count(&|x, y| (x.abs() == 1.0) != (y.abs() == 1.0)),
+            4,
+            "edges"
+        );
+        assert_eq!(
+            count(&|x, y| x.abs() == 0.5 && y.abs() == 0.5),
+            4,
+            "check blends"
+        );
+        assert_eq!(
+            count(&|x, y| (x.abs() == 0.5) != (y.abs() == 0.5)),
+            4,
+            "interior"
+        );
         assert_eq!(count(&|x, y| x == 0.0 && y == 0.0), 1, "centre");
         // Distinct points.
         for (i, a) in d.coded.iter().enumerate() {

@@ -65,11 +65,7 @@ pub fn term_name(term: &[usize], names: &[&str]) -> String {
         [] => "1".into(),
         [i] => names[*i].into(),
         [i, j] if i == j => format!("{}^2", names[*i]),
-        _ => term
-            .iter()
-            .map(|&i| names[i])
-            .collect::<Vec<_>>()
-            .join("*"),
+        _ => term.iter().map(|&i| names[i]).collect::<Vec<_>>().join("*"),
     }
 }
 
@@ -121,7 +117,11 @@ impl Fit {
     /// The surface at a point in natural units (through the coding, which is better
     /// conditioned than the natural polynomial).
     pub fn predict(&self, x: &[f64]) -> f64 {
-        let c: Vec<f64> = x.iter().zip(&self.factors).map(|(v, f)| f.coded(*v)).collect();
+        let c: Vec<f64> = x
+            .iter()
+            .zip(&self.factors)
+            .map(|(v, f)| f.coded(*v))
+            .collect();
         self.predict_coded(&c)
     }
 
@@ -148,21 +148,28 @@ pub fn fit(
         return Err("a response surface needs at least one factor".into());
     }
     if points.len() != y.len() {
-        return Err(format!(
-            "{} points but {} responses",
-            points.len(),
-            y.len()
-        ));
+        return Err(format!("{} points but {} responses", points.len(), y.len()));
     }
     for (r, (p, v)) in points.iter().zip(y).enumerate() {
         if p.len() != k {
-            return Err(format!("point {}: {} values for {k} factors", r + 1, p.len()));
+            return Err(format!(
+                "point {}: {} values for {k} factors",
+                r + 1,
+                p.len()
+            ));
         }
         if let Some((f, x)) = factors.iter().zip(p).find(|(_, x)| !x.is_finite()) {
-            return Err(format!("point {}: {} = {x} is not a finite number", r + 1, f.name));
+            return Err(format!(
+                "point {}: {} = {x} is not a finite number",
+                r + 1,
+                f.name
+            ));
         }
         if !v.is_finite() {
-            return Err(format!("point {}: the response {v} is not a finite number", r + 1));
+            return Err(format!(
+                "point {}: the response {v} is not a finite number",
+                r + 1
+            ));
         }
     }
     let terms = model.terms(k);
@@ -194,7 +201,9 @@ pub fn fit(
             names.join(", ")
         ));
     }
-    let beta = svd.solve(&yv, tol).map_err(|e| format!("least squares: {e}"))?;
+    let beta = svd
+        .solve(&yv, tol)
+        .map_err(|e| format!("least squares: {e}"))?;
     let u = svd.u.as_ref().expect("SVD computed with U");
     let fitted = &x * &beta;
     let residuals = &yv - &fitted;
@@ -323,7 +332,10 @@ pub fn fit(
 /// sub-monomial of it, and the term sets here are closed under taking those.
 fn to_natural(terms: &[Vec<usize>], coded: &[f64], factors: &[Factor]) -> Vec<f64> {
     let scale: Vec<f64> = factors.iter().map(|f| 1.0 / f.half_width()).collect();
-    let shift: Vec<f64> = factors.iter().map(|f| -f.centre() / f.half_width()).collect();
+    let shift: Vec<f64> = factors
+        .iter()
+        .map(|f| -f.centre() / f.half_width())
+        .collect();
     let mut out = vec![0.0; terms.len()];
     for (t, b) in terms.iter().zip(coded) {
         // Each factor of the monomial contributes either a_i X_i or c_i.
@@ -351,7 +363,7 @@ fn to_natural(terms: &[Vec<usize>], coded: &[f64], factors: &[Factor]) -> Vec<f6
 /// `P(F > f)` for the F distribution with `(d1, d2)` degrees of freedom:
 /// `I_{d2 / (d2 + d1 f)}(d2 / 2, d1 / 2)`.
 pub fn f_survival(f: f64, d1: f64, d2: f64) -> f64 {
-    if !(f > 0.0) {
+    if f.is_nan() || f <= 0.0 {
         return 1.0;
     }
     if f.is_infinite() {
@@ -477,7 +489,11 @@ mod tests {
         // Terms: 1, m, w, m*w, m^2, w^2.
         let expect = [0.3, -2e-3, 0.04, 1e-4, 5e-6, -3e-3];
         for (b, e) in fit.natural.iter().zip(expect) {
-            assert!((b - e).abs() < 1e-12 * (1.0 + e.abs()) + 1e-13, "{:?}", fit.natural);
+            assert!(
+                (b - e).abs() < 1e-12 * (1.0 + e.abs()) + 1e-13,
+                "{:?}",
+                fit.natural
+            );
         }
         assert!((fit.r_squared.unwrap() - 1.0).abs() < 1e-12);
         assert!(fit.anova[1].sum_of_squares < 1e-20);
@@ -492,7 +508,9 @@ mod tests {
 
     /// Deterministic "noise": a fixed pattern of sizes.
     fn noise(i: usize) -> f64 {
-        [0.013, -0.021, 0.007, 0.018, -0.011, -0.004, 0.016, -0.019, 0.002][i % 9]
+        [
+            0.013, -0.021, 0.007, 0.018, -0.011, -0.004, 0.016, -0.019, 0.002,
+        ][i % 9]
     }
 
     #[test]
@@ -501,7 +519,11 @@ mod tests {
         let f = vec![Factor::new("x", -1.0, 1.0).unwrap()];
         let xs = [-1.0, -0.5, 0.0, 0.5, 1.0, 0.0, 0.0];
         let pts: Vec<Vec<f64>> = xs.iter().map(|x| vec![*x]).collect();
-        let y: Vec<f64> = xs.iter().enumerate().map(|(i, x)| 1.0 + 2.0 * x + noise(i)).collect();
+        let y: Vec<f64> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, x)| 1.0 + 2.0 * x + noise(i))
+            .collect();
         let fit = fit(&f, &pts, &y, SurfaceModel::Linear).unwrap();
         // Closed-form simple regression.
         let n = xs.len() as f64;
@@ -539,7 +561,11 @@ mod tests {
         let at0: Vec<f64> = [2, 5, 6].iter().map(|&i| y[i]).collect();
         let m0 = at0.iter().sum::<f64>() / 3.0;
         let ss_pe: f64 = at0.iter().map(|v| (v - m0).powi(2)).sum();
-        let lof = fit.anova.iter().find(|r| r.source == "lack of fit").unwrap();
+        let lof = fit
+            .anova
+            .iter()
+            .find(|r| r.source == "lack of fit")
+            .unwrap();
         let pe = fit.anova.iter().find(|r| r.source == "pure error").unwrap();
         assert_eq!((lof.df, pe.df), (3, 2));
         assert!((pe.sum_of_squares - ss_pe).abs() < 1e-14);
@@ -557,7 +583,10 @@ mod tests {
         let pts = design::full_factorial(2).unwrap().natural(&f).unwrap();
         let y = vec![1.0; 4];
         let e = fit(&f, &pts, &y, SurfaceModel::Quadratic).unwrap_err();
-        assert!(e.contains("4 points are fewer than the 6 coefficients"), "{e}");
+        assert!(
+            e.contains("4 points are fewer than the 6 coefficients"),
+            "{e}"
+        );
         // Enough points, but only two levels: the squares cannot be separated.
         let mut pts2 = pts.clone();
         pts2.extend(pts.clone());

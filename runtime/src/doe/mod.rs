@@ -41,7 +41,7 @@ impl Factor {
                 "range of `{name}`: {low}:{high} is not finite; give two finite numbers LO:HI"
             ));
         }
-        if !(high > low) {
+        if high <= low {
             return Err(format!(
                 "range of `{name}`: {low}:{high} has no width; give LO:HI with LO < HI"
             ));
