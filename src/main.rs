@@ -32,6 +32,12 @@ enum Command {
     Activity(cmd::activity::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
     Beam(cmd::beam::Args),
+    /// Write an experiment design (factorial, CCD, Box-Behnken, ...) as CSV.
+    Design(cmd::design::Args),
+    /// Fit a response surface to points in a CSV: coefficients, R², ANOVA, contour.
+    Fit(cmd::fit::Args),
+    /// Find where a group's maximum relative activity is below a threshold, in few runs.
+    Zone(cmd::zone::Args),
 }
 
 fn main() -> ExitCode {
@@ -44,5 +50,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Activity(args) => cmd::activity::run(args),
         Command::Beam(args) => cmd::beam::run(args),
+        Command::Design(args) => cmd::design::run(args),
+        Command::Fit(args) => cmd::fit::run(args),
+        Command::Zone(args) => cmd::zone::run(args),
     }
 }

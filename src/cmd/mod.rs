@@ -5,9 +5,12 @@ pub mod activity;
 pub mod beam;
 pub mod build;
 pub mod check;
+pub mod design;
 pub mod dot;
 pub mod equations;
+pub mod fit;
 pub mod simulate;
+pub mod zone;
 
 use bgc_lang::interpret::Interpreter;
 use std::path::Path;
@@ -56,4 +59,24 @@ pub fn failed(file: &Path, diagnostics: &[bgc_lang::diagnostic::Diagnostic]) -> 
         if errors == 1 { "" } else { "s" }
     );
     ExitCode::from(1)
+}
+
+/// Writes `text` to `path`, or to standard output without one; exit 0, or 1 with
+/// the path and the reason when it cannot be written.
+pub fn write_text(path: Option<&std::path::PathBuf>, text: &str) -> ExitCode {
+    use std::io::Write;
+    let written = match path {
+        Some(p) => std::fs::write(p, text).map_err(|e| format!("{}: {e}", p.display())),
+        None => std::io::stdout()
+            .lock()
+            .write_all(text.as_bytes())
+            .map_err(|e| e.to_string()),
+    };
+    match written {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: cannot write {e}");
+            ExitCode::from(1)
+        }
+    }
 }
