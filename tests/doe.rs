@@ -1,0 +1,249 @@
+//! `bgc design`, `bgc fit` and `bgc zone` as a user runs them: CSV in and out, exit
+//! codes and messages for bad input, a zone search reused and scored without new runs.
+
+use std::process::{Command, Output};
+
+fn bgc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the bgc binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgc-doe-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn rows(csv: &str) -> Vec<Vec<String>> {
+    csv.lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn design_writes_natural_and_coded_columns() {
+    let out = bgc(&[
+        "design",
+        "ccd",
+        "--range",
+        "m_L=0.1:300",
+        "--range",
+        "omega=1:12",
+        "--centre",
+        "5",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let r = rows(&text(&out.stdout));
+    assert_eq!(r[0], ["m_L", "omega", "m_L.coded", "omega.coded"]);
+    assert_eq!(r.len(), 1 + 13);
+    assert_eq!(r[1], ["0.1", "1", "-1", "-1"]);
+    assert_eq!(r[4], ["300", "12", "1", "1"]);
+    let alpha: f64 = r[6][2].parse().unwrap();
+    assert!((alpha - 2f64.sqrt()).abs() < 1e-15);
+    assert!(text(&out.stderr).contains("rotatable"));
+}
+
+#[test]
+fn design_refuses_bad_input_with_a_clear_message() {
+    let out = bgc(&["design", "factorial", "--range", "a=1:1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("no width"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = bgc(&["design", "thesis17", "--range", "a=0:1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("two factors"));
+    let out = bgc(&[
+        "design",
+        "fractional",
+        "--range",
+        "a=0:1",
+        "--range",
+        "b=0:1",
+        "--range",
+        "c=0:1",
+        "--generator",
+        "C=AZ",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("not a base factor"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn fit_recovers_a_quadratic_from_a_design_and_explains_bad_input() {
+    let dir = temp_dir("fit");
+    let design = bgc(&[
+        "design", "thesis17", "--range", "x=0:10", "--range", "y=-2:2",
+    ]);
+    assert_eq!(design.status.code(), Some(0));
+    let mut csv = String::new();
+    for (i, line) in text(&design.stdout).lines().enumerate() {
+        if i == 0 {
+            csv.push_str(&format!("{line},z\n"));
+            continue;
+        }
+        let c: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        let z = 1.0 + 0.5 * c[0] - 2.0 * c[1] + 0.1 * c[0] * c[1] + 0.03 * c[0] * c[0];
+        csv.push_str(&format!("{line},{z}\n"));
+    }
+    let path = dir.join("points.csv");
+    std::fs::write(&path, &csv).unwrap();
+    let p = path.to_str().unwrap();
+    let out = bgc(&["fit", p, "--response", "z", "--threshold", "3"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let report = text(&out.stdout);
+    let natural = |term: &str| -> f64 {
+        let line = report
+            .lines()
+            .skip_while(|l| !l.starts_with("term"))
+            .find(|l| l.split_whitespace().next() == Some(term))
+            .unwrap_or_else(|| panic!("no term {term} in\n{report}"));
+        line.split_whitespace().nth(2).unwrap().parse().unwrap()
+    };
+    for (term, value) in [
+        ("1", 1.0),
+        ("x", 0.5),
+        ("y", -2.0),
+        ("x*y", 0.1),
+        ("x^2", 0.03),
+        ("y^2", 0.0),
+    ] {
+        assert!(
+            (natural(term) - value).abs() < 1e-7,
+            "{term}: {}",
+            natural(term)
+        );
+    }
+    assert!(report.contains("R²            1.000000"), "{report}");
+    assert!(report.contains("contour at 3: 1 polyline"), "{report}");
+
+    let out = bgc(&["fit", p, "--response", "zz"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("no response column `zz`") && err.contains("did you mean `z`?"),
+        "{err}"
+    );
+
+    let few: String = csv.lines().take(5).map(|l| format!("{l}\n")).collect();
+    let path = dir.join("few.csv");
+    std::fs::write(&path, few).unwrap();
+    let out = bgc(&["fit", path.to_str().unwrap(), "--response", "z"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("4 points are fewer than the 6 coefficients"),
+        "{err}"
+    );
+}
+
+#[test]
+fn zone_search_is_reused_and_scored_without_new_runs() {
+    let dir = temp_dir("zone");
+    let out_dir = dir.join("out");
+    let base = [
+        "zone",
+        "models/quarter_car.bg",
+        "--interpret",
+        "--range",
+        "k_s=1e4:3e4",
+        "--range",
+        "c_s=500:3000",
+        "--group",
+        "unsprung",
+        "--threshold",
+        "0.5",
+        "--cells",
+        "2",
+        "--depth",
+        "1",
+    ];
+    let mut args: Vec<&str> = base.to_vec();
+    let od = out_dir.to_str().unwrap();
+    args.extend(["-o", od]);
+    let out = bgc(&args);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let summary = text(&out.stdout);
+    assert!(summary.contains("runs: "), "{summary}");
+    let points = std::fs::read_to_string(out_dir.join("points.csv")).unwrap();
+    let r = rows(&points);
+    assert_eq!(r[0], ["k_s", "c_s", "unsprung.max_ra", "inside", "error"]);
+    assert!(r.len() >= 1 + 9, "{points}");
+    assert!(std::fs::read_to_string(out_dir.join("zone.svg"))
+        .unwrap()
+        .contains("<svg"));
+    assert!(out_dir.join("boundary.csv").exists());
+
+    // Reuse the points and classify the evaluated points themselves: no new run,
+    // and every evaluated point is classified as its own value says.
+    let pts = out_dir.join("points.csv");
+    let pts = pts.to_str().unwrap();
+    let mut again: Vec<&str> = base.to_vec();
+    again.extend(["--reuse", pts, "--classify", pts]);
+    let out = bgc(&again);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("0 new"), "{}", text(&out.stderr));
+    let classified = rows(&text(&out.stdout));
+    assert_eq!(classified[0].last().unwrap(), "inside");
+    for row in &classified[1..] {
+        // Columns: k_s, c_s, max_ra, inside (search), error, inside (classified).
+        assert_eq!(row[3], row[5], "{row:?}");
+    }
+}
+
+#[test]
+fn zone_refuses_unknown_names_and_needs_the_interpreter() {
+    let out = bgc(&[
+        "zone",
+        "models/quarter_car.bg",
+        "--interpret",
+        "--range",
+        "k_z=1:2",
+        "--group",
+        "unsprung",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("unknown parameter `k_z`"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = bgc(&[
+        "zone",
+        "models/quarter_car.bg",
+        "--interpret",
+        "--range",
+        "k_s=1e4:3e4",
+        "--group",
+        "unsprang",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("did you mean `unsprung`?"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = bgc(&[
+        "zone",
+        "models/quarter_car.bg",
+        "--range",
+        "k_s=1e4:3e4",
+        "--group",
+        "unsprung",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--interpret"));
+}
