@@ -15,12 +15,13 @@
 //! - [`cli`]: the standard simulator command line (`simulate`, `activity`, `sweep`).
 //! - [`compare`]: residual sums of two models' outputs, integrated in one solve.
 //! - [`linearize`]: linearisation about an operating point, modes, frequencies.
-//! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
+//! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
 
 pub mod activity;
 pub mod beam;
 pub mod cli;
 pub mod compare;
+pub mod doe;
 pub mod equilibrium;
 pub mod linearize;
 pub mod math;
