@@ -536,10 +536,10 @@ fn the_simulator_dies_with_bgc_and_a_damaged_cache_is_rebuilt() {
     let built = bgc(&["build", "models/rlc.bg"]);
     assert_eq!(built.status.code(), Some(0), "{}", text(&built.stderr));
     let bin = text(&built.stdout).trim().to_string();
-    // A long run: 1e8 steps of at most 0.1 s over 1e7 s.
+    // A long run: 1e6 steps of at most 10 s over 1e7 s.
     let out = std::env::temp_dir().join(format!("bgc-cli-kill-{}.csv", std::process::id()));
     let mut parent = Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(["simulate", "models/rlc.bg", "--t-end", "1e7", "--dt", "0.1"])
+        .args(["simulate", "models/rlc.bg", "--t-end", "1e7", "--dt", "10"])
         .args(["--max-steps", "1000000000", "-o"])
         .arg(&out)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
