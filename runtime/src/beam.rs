@@ -22,6 +22,7 @@
 //! - Nothing here panics for `n >= 1`; `n = 0` is a caller error (rigid modes have their
 //!   own functions) and panics with a message.
 
+#[cfg(feature = "solver")]
 pub mod fe;
 
 use crate::Scalar;

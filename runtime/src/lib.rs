@@ -11,14 +11,22 @@
 //! - [`equilibrium`]: static equilibrium as an initial state.
 //! - [`activity`]: relative activity, conditioning, partitions, groups, power balance.
 //! - [`cli`]: the standard simulator command line (`simulate`, `activity`).
+//!
+//! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
+//! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`].
+//! Without them the crate is the metadata, scalars, math and activity analysis that
+//! the language crate needs, and builds neither diffsol nor clap.
 
 pub mod activity;
 pub mod beam;
+#[cfg(feature = "cli")]
 pub mod cli;
+#[cfg(feature = "solver")]
 pub mod equilibrium;
 pub mod math;
 pub mod model;
 pub mod scalar;
+#[cfg(feature = "solver")]
 pub mod solve;
 
 pub use model::{
