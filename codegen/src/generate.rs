@@ -10,7 +10,7 @@
 //!   state column) all call it, so there is one copy of the equations. The derivative
 //!   path has no maps, no dynamic dispatch and no allocation: states, parameters and
 //!   results are fixed-size arrays.
-//! - The arithmetic is the interpreter's ([`bgc_lang::interpret`]): the same folding
+//! - The arithmetic is `bgc_lang::expr::semantics`, the interpreter's: the same folding
 //!   ([`fold`]), the same lowering of every operator and function to one `Scalar`
 //!   call, the same dense solve for algebraic loops. Mixed `f64`/`T` operands are
 //!   reordered only where IEEE arithmetic is exact under the reordering (`a + b`,
@@ -21,7 +21,7 @@
 
 use bgc_lang::equations::ir::{IrExpr, Leaf, Step, System};
 use bgc_lang::expr::{BinOp, Expr, Func};
-use bgc_lang::interpret::{fold, integer_exponent, mode_number};
+use bgc_lang::expr::semantics::{fold, integer_exponent, mode_number};
 use bgc_runtime::{ElementKind, SignalSource, StateKind};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};

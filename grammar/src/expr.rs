@@ -3,7 +3,10 @@
 //! One tree type, generic over what its leaves refer to: names resolved by elaboration
 //! ([`crate::elaborate::Quantity`]) or the variables of the equation IR
 //! ([`crate::equations::Leaf`]). The operators and functions are the same throughout,
-//! so printing, folding and evaluation are written once.
+//! so printing, folding and evaluation are written once: the meaning of every operator
+//! and function in [`semantics`].
+
+pub mod semantics;
 
 use serde::{Deserialize, Serialize};
 

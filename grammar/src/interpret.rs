@@ -5,11 +5,10 @@
 //! - One generic evaluator over [`Scalar`] computes values (`f64`) and the exact
 //!   Jacobian (`Dual`, one forward pass per state column), so the two cannot disagree
 //!   about the equations.
-//! - The semantics are the ones generated code has (`bgc_codegen` calls the same
-//!   [`fold`] and [`apply_func`], and lowers every operator to the same [`Scalar`]
-//!   call): comparisons and logic give 1/0, `if` takes the branch its condition's value
-//!   selects, `x ^ n` with a literal integer `n` is `powi`, tables interpolate
-//!   linearly and hold at the ends.
+//! - The semantics are [`crate::expr::semantics`], which generated code, `const`
+//!   folding and the equations' evaluation of defaults share: comparisons and logic
+//!   give 1/0, `if` takes the branch its condition's value selects, `x ^ n` with a
+//!   literal integer `n` is `powi`, tables interpolate linearly and hold at the ends.
 //! - [`Step::Linear`] blocks are solved by dense Gaussian elimination with partial
 //!   pivoting over the same scalar type, so the Jacobian differentiates the solve.
 //! - The evaluation methods allocate nothing once a thread has run them once: scratch
@@ -18,7 +17,7 @@
 //!   no value, only the cost.
 
 use crate::equations::ir::{IrExpr, Leaf, Step, System};
-use crate::expr::{BinOp, Expr, Func};
+use crate::expr::semantics::{self, fold};
 use bgc_runtime::{Dual, Model, ModelInfo, Scalar};
 use std::cell::RefCell;
 
@@ -206,182 +205,18 @@ pub fn solve_dense<T: Scalar>(n: usize, a: &mut [T], b: &mut [T]) {
 }
 
 fn eval<T: Scalar>(env: &Env<'_, T>, vars: &[T], e: &IrExpr) -> T {
-    match e {
-        Expr::Num(v) => T::from(*v),
-        Expr::Leaf(l) => match *l {
-            Leaf::Time => env.t,
-            Leaf::Param(i) => T::from(env.k[i]),
-            Leaf::Const(i) => T::from(env.k[env.n_params + i]),
-            Leaf::State(i) => env.x[i],
-            Leaf::Var(v) => vars[v],
-        },
-        Expr::Neg(a) => -eval(env, vars, a),
-        Expr::Not(a) => T::truth(eval(env, vars, a).value() == 0.0),
-        Expr::Bin(op, a, b) => {
-            if *op == BinOp::Pow {
-                if let Some(n) = integer_exponent(b) {
-                    return eval(env, vars, a).powi(n);
-                }
-            }
-            apply_bin(*op, eval(env, vars, a), eval(env, vars, b))
-        }
-        // Elaboration checks arities; a malformed call is NaN, never a panic.
-        Expr::Call(f, args) if args.len() != f.arity() => T::from(f64::NAN),
-        Expr::Call(f, args) => {
-            let mut vals = [T::from(0.0); 3];
-            for (slot, a) in vals.iter_mut().zip(args) {
-                *slot = eval(env, vars, a);
-            }
-            apply_func(*f, &vals[..args.len().min(3)])
-        }
-        Expr::If(c, a, b) => {
-            if eval(env, vars, c).value() != 0.0 {
-                eval(env, vars, a)
-            } else {
-                eval(env, vars, b)
-            }
-        }
-        Expr::Table(i, a) => {
-            let t = &env.tables[*i];
-            bgc_runtime::math::interpolate(&t.xs, &t.ys, eval(env, vars, a))
-        }
-    }
-}
-
-/// `Some(n)` when an exponent is a literal integer that `powi` takes exactly.
-pub fn integer_exponent<L>(e: &Expr<L>) -> Option<i32> {
-    match e {
-        Expr::Num(v) if v.fract() == 0.0 && v.abs() <= 64.0 => Some(*v as i32),
-        _ => None,
-    }
-}
-
-/// A binary operator on two scalars (`Pow` as `powf`; see [`integer_exponent`]).
-pub fn apply_bin<T: Scalar>(op: BinOp, a: T, b: T) -> T {
-    match op {
-        BinOp::Add => a + b,
-        BinOp::Sub => a - b,
-        BinOp::Mul => a * b,
-        BinOp::Div => a / b,
-        BinOp::Pow => a.powf(b),
-        BinOp::Lt => T::truth(a.value() < b.value()),
-        BinOp::Le => T::truth(a.value() <= b.value()),
-        BinOp::Gt => T::truth(a.value() > b.value()),
-        BinOp::Ge => T::truth(a.value() >= b.value()),
-        BinOp::Eq => T::truth(a.value() == b.value()),
-        BinOp::Ne => T::truth(a.value() != b.value()),
-        BinOp::And => T::truth(a.value() != 0.0 && b.value() != 0.0),
-        BinOp::Or => T::truth(a.value() != 0.0 || b.value() != 0.0),
-    }
-}
-
-/// A mode number argument (`beam_root(n)`, `beam_shape(n, ..)`): a positive integer.
-pub fn mode_number(v: f64) -> Option<usize> {
-    (v >= 1.0 && v.fract() == 0.0 && v <= 1e6).then_some(v as usize)
-}
-
-/// A built-in function on its arguments (`args.len() == f.arity()`). A mode number
-/// that is not a positive integer gives NaN.
-pub fn apply_func<T: Scalar>(f: Func, args: &[T]) -> T {
-    let a = args[0];
-    match f {
-        Func::Sin => a.sin(),
-        Func::Cos => a.cos(),
-        Func::Tan => a.tan(),
-        Func::Asin => a.asin(),
-        Func::Acos => a.acos(),
-        Func::Atan => a.atan(),
-        Func::Atan2 => a.atan2(args[1]),
-        Func::Sinh => a.sinh(),
-        Func::Cosh => a.cosh(),
-        Func::Tanh => a.tanh(),
-        Func::Exp => a.exp(),
-        Func::Ln => a.ln(),
-        Func::Log10 => a.log10(),
-        Func::Sqrt => a.sqrt(),
-        Func::Abs => a.abs(),
-        Func::Sign => a.sign(),
-        Func::Min => a.min(args[1]),
-        Func::Max => a.max(args[1]),
-        Func::Sat => a.sat(),
-        Func::Pow => a.powf(args[1]),
-        Func::Floor => a.floor(),
-        Func::Ceil => a.ceil(),
-        Func::BeamRoot => match mode_number(a.value()) {
-            Some(n) => T::from(bgc_runtime::beam::free_free_root(n)),
-            None => T::from(f64::NAN),
-        },
-        Func::BeamShape => match mode_number(a.value()) {
-            Some(n) => bgc_runtime::beam::mode_shape(n, args[1], args[2]),
-            None => T::from(f64::NAN),
-        },
-    }
-}
-
-/// Folds sub-expressions of fixed numbers into numbers and drops identities that
-/// change no value, not even the sign of a zero (`x * 1`, `x - 0`, `x / 1`, `x ^ 1`,
-/// `-(-x)`, `if` on a literal). Leaves (parameters included: they are run-time inputs)
-/// are never folded. `x * 0` is kept: it is not 0 when `x` is infinite or NaN.
-pub fn fold<L: Clone>(e: &Expr<L>) -> Expr<L> {
-    match e {
-        Expr::Num(_) | Expr::Leaf(_) => e.clone(),
-        Expr::Neg(a) => match fold(a) {
-            Expr::Num(v) => Expr::Num(-v),
-            Expr::Neg(inner) => *inner,
-            a => Expr::Neg(Box::new(a)),
-        },
-        Expr::Not(a) => match fold(a) {
-            Expr::Num(v) => Expr::Num(f64::truth(v == 0.0)),
-            a => Expr::Not(Box::new(a)),
-        },
-        Expr::Bin(op, a, b) => {
-            let (a, b) = (fold(a), fold(b));
-            match (op, &a, &b) {
-                (BinOp::Pow, Expr::Num(x), Expr::Num(_)) => {
-                    let v = match integer_exponent(&b) {
-                        Some(n) => x.powi(n),
-                        None => apply_bin(*op, *x, num(&b)),
-                    };
-                    Expr::Num(v)
-                }
-                (_, Expr::Num(x), Expr::Num(y)) => Expr::Num(apply_bin(*op, *x, *y)),
-                (BinOp::Mul, _, Expr::Num(y)) if *y == 1.0 => a,
-                (BinOp::Mul, Expr::Num(x), _) if *x == 1.0 => b,
-                (BinOp::Div, _, Expr::Num(y)) if *y == 1.0 => a,
-                // `x - 0` is `x` for every x; `x + 0` is not (-0 + 0 = +0).
-                (BinOp::Sub, _, Expr::Num(y)) if *y == 0.0 && y.is_sign_positive() => a,
-                (BinOp::Pow, _, Expr::Num(y)) if *y == 1.0 => a,
-                _ => Expr::Bin(*op, Box::new(a), Box::new(b)),
-            }
-        }
-        Expr::Call(f, args) => {
-            let args: Vec<Expr<L>> = args.iter().map(fold).collect();
-            if args.len() == f.arity() && args.iter().all(|a| matches!(a, Expr::Num(_))) {
-                let vals: Vec<f64> = args.iter().map(num).collect();
-                Expr::Num(apply_func(*f, &vals))
-            } else {
-                Expr::Call(*f, args)
-            }
-        }
-        Expr::If(c, a, b) => match fold(c) {
-            Expr::Num(v) => {
-                if v != 0.0 {
-                    fold(a)
-                } else {
-                    fold(b)
-                }
-            }
-            c => Expr::If(Box::new(c), Box::new(fold(a)), Box::new(fold(b))),
-        },
-        Expr::Table(i, a) => Expr::Table(*i, Box::new(fold(a))),
-    }
-}
-
-fn num<L>(e: &Expr<L>) -> f64 {
-    match e {
-        Expr::Num(v) => *v,
-        _ => f64::NAN,
-    }
+    let leaf = |l: &Leaf| match *l {
+        Leaf::Time => env.t,
+        Leaf::Param(i) => T::from(env.k[i]),
+        Leaf::Const(i) => T::from(env.k[env.n_params + i]),
+        Leaf::State(i) => env.x[i],
+        Leaf::Var(v) => vars[v],
+    };
+    let table = |i: usize, x: T| {
+        let t = &env.tables[i];
+        bgc_runtime::math::interpolate(&t.xs, &t.ys, x)
+    };
+    semantics::evaluate(e, &leaf, &table)
 }
 
 /// Scalars with a per-thread scratch buffer, so evaluation does not allocate.
@@ -558,6 +393,7 @@ thread_local! {
 mod tests {
     use super::*;
     use crate::equations::ir::{Origin, VarKind};
+    use crate::expr::{BinOp, Expr, Func};
 
     fn origin(what: &str) -> Origin {
         Origin {

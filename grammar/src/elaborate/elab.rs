@@ -4,7 +4,7 @@ use super::graph::*;
 use super::suggest::did_you_mean;
 use super::table::parse_csv;
 use crate::diagnostic::{has_errors, Diagnostic, FileId, Sources, Span};
-use crate::expr::{BinOp, Expr, Func};
+use crate::expr::{semantics, Expr, Func};
 use crate::parse::ast::{self, LawSyntax, Segment, Stmt, TableSource};
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
@@ -278,62 +278,6 @@ pub(super) fn run(
 
 fn is_int(v: f64) -> bool {
     v.is_finite() && v == v.trunc() && v.abs() < 1e15
-}
-
-fn eval_func(f: Func, a: &[f64]) -> Option<f64> {
-    let x = *a.first()?;
-    Some(match f {
-        Func::Sin => x.sin(),
-        Func::Cos => x.cos(),
-        Func::Tan => x.tan(),
-        Func::Asin => x.asin(),
-        Func::Acos => x.acos(),
-        Func::Atan => x.atan(),
-        Func::Atan2 => x.atan2(*a.get(1)?),
-        Func::Sinh => x.sinh(),
-        Func::Cosh => x.cosh(),
-        Func::Tanh => x.tanh(),
-        Func::Exp => x.exp(),
-        Func::Ln => x.ln(),
-        Func::Log10 => x.log10(),
-        Func::Sqrt => x.sqrt(),
-        Func::Abs => x.abs(),
-        Func::Sign => {
-            if x > 0.0 {
-                1.0
-            } else if x < 0.0 {
-                -1.0
-            } else {
-                0.0
-            }
-        }
-        Func::Min => x.min(*a.get(1)?),
-        Func::Max => x.max(*a.get(1)?),
-        Func::Sat => x.clamp(-1.0, 1.0),
-        Func::Pow => x.powf(*a.get(1)?),
-        Func::Floor => x.floor(),
-        Func::Ceil => x.ceil(),
-        Func::BeamRoot | Func::BeamShape => return None,
-    })
-}
-
-fn bin_f64(op: BinOp, a: f64, b: f64) -> f64 {
-    let t = |c: bool| if c { 1.0 } else { 0.0 };
-    match op {
-        BinOp::Add => a + b,
-        BinOp::Sub => a - b,
-        BinOp::Mul => a * b,
-        BinOp::Div => a / b,
-        BinOp::Pow => a.powf(b),
-        BinOp::Lt => t(a < b),
-        BinOp::Le => t(a <= b),
-        BinOp::Gt => t(a > b),
-        BinOp::Ge => t(a >= b),
-        BinOp::Eq => t(a == b),
-        BinOp::Ne => t(a != b),
-        BinOp::And => t(a != 0.0 && b != 0.0),
-        BinOp::Or => t(a != 0.0 || b != 0.0),
-    }
 }
 
 /// "a" or "an" before an element keyword, as it is read aloud.
@@ -1302,15 +1246,11 @@ impl El<'_> {
         match &e.kind {
             K::Num(v) => Some(*v),
             K::Neg(a) => Some(-self.const_eval(a, scope)?),
-            K::Not(a) => Some(if self.const_eval(a, scope)? == 0.0 {
-                1.0
-            } else {
-                0.0
-            }),
+            K::Not(a) => Some(semantics::apply_not(self.const_eval(a, scope)?)),
             K::Bin(op, a, b) => {
                 let x = self.const_eval(a, scope);
                 let y = self.const_eval(b, scope);
-                Some(bin_f64(*op, x?, y?))
+                Some(semantics::apply_bin_known(*op, x?, y?))
             }
             K::Call(f, args) => {
                 let vals: Vec<Option<f64>> =
@@ -1318,7 +1258,7 @@ impl El<'_> {
                 if f.name == "if" && args.len() == 3 {
                     let v: Option<Vec<f64>> = vals.into_iter().collect();
                     let v = v?;
-                    return Some(if v[0] != 0.0 { v[1] } else { v[2] });
+                    return Some(semantics::select(v[0], || v[1], || v[2]));
                 }
                 let Some(func) = Func::from_name(&f.name) else {
                     self.error(Diagnostic::error(
@@ -1333,17 +1273,7 @@ impl El<'_> {
                     return None;
                 }
                 let v: Option<Vec<f64>> = vals.into_iter().collect();
-                match eval_func(func, &v?) {
-                    Some(r) => Some(r),
-                    None => {
-                        self.error(Diagnostic::error(
-                            format!("`{}` cannot be evaluated at compile time", f.name),
-                            f.span,
-                            "not a compile-time function",
-                        ));
-                        None
-                    }
-                }
+                Some(semantics::apply_func(func, &v?))
             }
             K::Path(p) => {
                 let (ent, used) = self.walk(p, scope, false)?;

@@ -512,52 +512,16 @@ fn linear_reads_vars(e: &IrExpr) -> bool {
 
 /// Evaluates an expression of parameters (and tables) only; anything else is NaN.
 pub fn eval_fixed(e: &IrExpr, params: &[f64], consts: &[f64], tables: &[TableData]) -> f64 {
-    use crate::interpret::{apply_bin, apply_func, integer_exponent};
-    match e {
-        Expr::Num(v) => *v,
-        Expr::Leaf(Leaf::Param(i)) => params.get(*i).copied().unwrap_or(f64::NAN),
-        Expr::Leaf(Leaf::Const(i)) => consts.get(*i).copied().unwrap_or(f64::NAN),
-        Expr::Leaf(_) => f64::NAN,
-        Expr::Neg(a) => -eval_fixed(a, params, consts, tables),
-        Expr::Not(a) => {
-            if eval_fixed(a, params, consts, tables) == 0.0 {
-                1.0
-            } else {
-                0.0
-            }
-        }
-        Expr::Bin(BinOp::Pow, a, b) if integer_exponent(b).is_some() => {
-            eval_fixed(a, params, consts, tables).powi(integer_exponent(b).unwrap())
-        }
-        Expr::Bin(op, a, b) => apply_bin(
-            *op,
-            eval_fixed(a, params, consts, tables),
-            eval_fixed(b, params, consts, tables),
-        ),
-        Expr::Call(f, args) => {
-            let v: Vec<f64> = args
-                .iter()
-                .map(|a| eval_fixed(a, params, consts, tables))
-                .collect();
-            if v.len() != f.arity() {
-                return f64::NAN;
-            }
-            apply_func(*f, &v)
-        }
-        Expr::If(c, a, b) => {
-            if eval_fixed(c, params, consts, tables) != 0.0 {
-                eval_fixed(a, params, consts, tables)
-            } else {
-                eval_fixed(b, params, consts, tables)
-            }
-        }
-        Expr::Table(t, a) => match tables.get(*t) {
-            Some(t) if !t.xs.is_empty() => {
-                bgc_runtime::math::interpolate(&t.xs, &t.ys, eval_fixed(a, params, consts, tables))
-            }
-            _ => f64::NAN,
-        },
-    }
+    let leaf = |l: &Leaf| match *l {
+        Leaf::Param(i) => params.get(i).copied().unwrap_or(f64::NAN),
+        Leaf::Const(i) => consts.get(i).copied().unwrap_or(f64::NAN),
+        _ => f64::NAN,
+    };
+    let table = |i: usize, x: f64| match tables.get(i) {
+        Some(t) if !t.xs.is_empty() => bgc_runtime::math::interpolate(&t.xs, &t.ys, x),
+        _ => f64::NAN,
+    };
+    crate::expr::semantics::evaluate(e, &leaf, &table)
 }
 
 /// The states and bonds element `el`'s law reads, through signals transitively; its
