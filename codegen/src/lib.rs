@@ -2,9 +2,9 @@
 //!
 //! - [`generate()`](fn@generate): the Rust source of one [`System`] (see [`mod@generate`]
 //!   for what the generated code guarantees).
-//! - [`compile_file`]: a `.bg` file to a [`System`] (parse, elaborate, causality,
-//!   equations), every diagnostic rendered in the compiler style (`file:line:column`
-//!   and a source excerpt).
+//! - [`compile_file`]: a `.bg` file to a `System` (the language crate's front end,
+//!   `bgc_lang::driver`, re-exported), every diagnostic rendered in the compiler style
+//!   (`file:line:column` and a source excerpt).
 //! - [`compile_models`] and [`include_model!`]: the build-script API, in the spirit of
 //!   prost-build. In `build.rs`:
 //!
@@ -34,8 +34,8 @@ pub use bgc_lang::equations::samples;
 
 pub use generate::{generate, sanitize, struct_name};
 
-use bgc_lang::diagnostic::{has_errors, render_diagnostics, Sources};
-use bgc_lang::equations::System;
+/// The front end (`bgc_lang::driver`), re-exported for build scripts.
+pub use bgc_lang::driver::{compile_file, compile_file_tracked, compile_file_with_warnings};
 use std::path::{Path, PathBuf};
 
 /// Includes the model that [`compile_models`] wrote to `OUT_DIR/<name>.rs`.
@@ -44,49 +44,6 @@ macro_rules! include_model {
     ($name:expr) => {
         include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
     };
-}
-
-/// The causal equations of a `.bg` file, with `consts` overriding its `const`s.
-/// `Err` holds every error (and warning) found, rendered with file, line, column and
-/// a source excerpt.
-pub fn compile_file(path: &Path, consts: &[(String, f64)]) -> Result<System, String> {
-    compile_file_with_warnings(path, consts).map(|(s, _)| s)
-}
-
-/// [`compile_file`], also returning the rendered warnings of a model that compiled
-/// (empty when there are none).
-pub fn compile_file_with_warnings(
-    path: &Path,
-    consts: &[(String, f64)],
-) -> Result<(System, String), String> {
-    compile_file_tracked(path, consts, &mut Vec::new())
-}
-
-/// [`compile_file_with_warnings`], also appending to `files` every file that was read
-/// (the model, its imports, its CSV tables), whether or not it compiled: what a build
-/// script must watch.
-pub fn compile_file_tracked(
-    path: &Path,
-    consts: &[(String, f64)],
-    files: &mut Vec<PathBuf>,
-) -> Result<(System, String), String> {
-    let mut sources = Sources::default();
-    let (graph, mut diags) = bgc_lang::elaborate::elaborate_file(&mut sources, path, consts);
-    files.extend(sources.files.iter().map(|f| f.path.clone()));
-    let system = match graph {
-        Some(g) if !has_errors(&diags) => {
-            let (system, more) = bgc_lang::equations::derive(&g);
-            diags.extend(more);
-            system
-        }
-        _ => None,
-    };
-    let rendered = render_diagnostics(&sources, &diags);
-    match system {
-        Some(s) if !has_errors(&diags) => Ok((s, rendered)),
-        _ if rendered.trim().is_empty() => Err(format!("{}: no model produced", path.display())),
-        _ => Err(rendered.trim_end().to_string()),
-    }
 }
 
 /// The module name a model file compiles to: its file stem, sanitised

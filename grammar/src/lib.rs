@@ -10,10 +10,13 @@
 //! 4. [`equations`]: graph + causality -> [`equations::System`], ordered assignments.
 //! 5. [`interpret`]: evaluates a `System` directly; implements `bgc_runtime::Model`.
 //!
-//! [`diagnostic`] and [`expr`] are shared by all stages.
+//! [`diagnostic`] and [`expr`] (with the meaning of every operator,
+//! [`expr::semantics`]) are shared by all stages; [`driver`] runs stages 1-4 on a file
+//! for every caller (the code generator, the `bgc` command).
 
 pub mod causality;
 pub mod diagnostic;
+pub mod driver;
 pub mod elaborate;
 pub mod equations;
 pub mod expr;

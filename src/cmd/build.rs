@@ -135,7 +135,7 @@ pub fn simulator(
     crate_dir: Option<&Path>,
     always: bool,
 ) -> Result<PathBuf, String> {
-    let (system, warnings) = bgc_codegen::compile_file_with_warnings(file, consts)?;
+    let (system, warnings) = bgc_lang::driver::compile_file_with_warnings(file, consts)?;
     if !warnings.is_empty() {
         eprint!("{warnings}");
     }

@@ -3,8 +3,8 @@
 //! stdout. Exit 0 valid (warnings allowed), 1 errors (including an unreadable file),
 //! 2 usage errors (clap).
 
-use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::{elaborate_file, ElementKind};
+use bgc_lang::driver::{front_end, Until};
+use bgc_lang::elaborate::ElementKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -41,15 +41,15 @@ fn count(n: usize, what: &str) -> String {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let mut sources = Sources::default();
-    let (graph, diags) = elaborate_file(&mut sources, &args.file, &args.consts);
-    if !diags.is_empty() {
-        eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
+    let out = front_end(&args.file, &args.consts, Until::Graph);
+    if !out.diagnostics.is_empty() {
+        eprint!("{}", out.rendered());
     }
-    match graph {
-        Some(g) if !has_errors(&diags) => {
+    let diags = &out.diagnostics;
+    match &out.graph {
+        Some(g) => {
             if args.dump {
-                print!("{}", bgc_lang::elaborate::dump(&g));
+                print!("{}", bgc_lang::elaborate::dump(g));
             }
             let states =
                 g.elements.iter().filter(|e| e.kind.is_storage()).count() + g.integrators.len();
@@ -79,6 +79,6 @@ pub fn run(args: Args) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        _ => super::failed(&args.file, &diags),
+        None => super::failed(&args.file, diags),
     }
 }

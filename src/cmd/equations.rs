@@ -4,9 +4,7 @@
 //! stderr. Exit 0 success (warnings allowed), 1 errors in the model, 2 usage errors.
 
 use super::check::parse_const;
-use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::elaborate_file;
-use bgc_lang::equations::derive;
+use bgc_lang::driver::{front_end, Until};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,23 +21,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let mut sources = Sources::default();
-    let (graph, mut diags) = elaborate_file(&mut sources, &args.file, &args.consts);
-    let system = match graph {
-        Some(g) if !has_errors(&diags) => {
-            let (system, more) = derive(&g);
-            diags.extend(more);
-            system
-        }
-        _ => None,
-    };
-    if !diags.is_empty() {
-        eprint!("{}", bgc_lang::render_diagnostics(&sources, &diags));
+    let out = front_end(&args.file, &args.consts, Until::System);
+    if !out.diagnostics.is_empty() {
+        eprint!("{}", out.rendered());
     }
-    match system {
-        Some(s) if !has_errors(&diags) => {
+    match &out.system {
+        Some(s) => {
             if args.json {
-                match serde_json::to_string_pretty(&s) {
+                match serde_json::to_string_pretty(s) {
                     Ok(text) => println!("{text}"),
                     Err(e) => {
                         eprintln!("bgc equations: cannot write JSON: {e}");
@@ -51,6 +40,6 @@ pub fn run(args: Args) -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        _ => super::failed(&args.file, &diags),
+        None => super::failed(&args.file, &out.diagnostics),
     }
 }

@@ -34,7 +34,7 @@ pub fn run_model(
     if !interpret {
         return build::run_compiled(file, &consts, subcommand);
     }
-    match bgc_codegen::compile_file_with_warnings(file, &consts) {
+    match bgc_lang::driver::compile_file_with_warnings(file, &consts) {
         Ok((system, warnings)) => {
             eprint!("{warnings}");
             run_interpreted(&Interpreter::new(system))

@@ -1,0 +1,114 @@
+//! The front end as one call: read a `.bg` file (and its imports and tables),
+//! elaborate, assign causality and derive the causal equations.
+//!
+//! Every user of the language (the code generator, the build-script API, `bgc check`,
+//! `bgc equations`, `bgc simulate --interpret`) runs the pipeline through here, so the
+//! stages are chained, and their diagnostics gathered and rendered, in one place.
+//!
+//! Guarantees:
+//! - [`front_end`] runs the stages in order and stops after the first stage with an
+//!   error; [`FrontEnd::diagnostics`] holds every diagnostic of the stages that ran,
+//!   and a graph or system is there only when no stage found an error.
+//! - [`FrontEnd::files`] lists every file read, whether or not the model compiled: what
+//!   a build script must watch.
+//! - The rendered forms ([`compile_file`] and its variants) are the compiler's:
+//!   `file:line:column`, what is wrong, a source excerpt.
+
+use crate::diagnostic::{has_errors, render_diagnostics, Diagnostic, Sources};
+use crate::elaborate::{elaborate_file, Graph};
+use crate::equations::{derive, System};
+use std::path::{Path, PathBuf};
+
+/// How far to run the front end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Until {
+    /// Parse and elaborate: the [`Graph`].
+    Graph,
+    /// Also causality and equations: the [`System`].
+    System,
+}
+
+/// What the front end produced from one file.
+#[derive(Debug)]
+pub struct FrontEnd {
+    /// The texts read, for rendering diagnostics.
+    pub sources: Sources,
+    /// The elaborated graph (no error up to elaboration).
+    pub graph: Option<Graph>,
+    /// The causal equations (asked for, and no error in any stage).
+    pub system: Option<System>,
+    /// Every diagnostic found, errors and warnings.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl FrontEnd {
+    pub fn has_errors(&self) -> bool {
+        has_errors(&self.diagnostics)
+    }
+
+    /// Every diagnostic, rendered with file, line, column and a source excerpt.
+    pub fn rendered(&self) -> String {
+        render_diagnostics(&self.sources, &self.diagnostics)
+    }
+
+    /// Every file read (the model, its imports, its CSV tables).
+    pub fn files(&self) -> impl Iterator<Item = &Path> {
+        self.sources.files.iter().map(|f| f.path.as_path())
+    }
+}
+
+/// Runs the front end on `path` up to `until`, `consts` overriding the file's
+/// `const`s.
+pub fn front_end(path: &Path, consts: &[(String, f64)], until: Until) -> FrontEnd {
+    let mut sources = Sources::default();
+    let (graph, mut diagnostics) = elaborate_file(&mut sources, path, consts);
+    let graph = graph.filter(|_| !has_errors(&diagnostics));
+    let system = match (&graph, until) {
+        (Some(g), Until::System) => {
+            let (system, more) = derive(g);
+            diagnostics.extend(more);
+            system.filter(|_| !has_errors(&diagnostics))
+        }
+        _ => None,
+    };
+    FrontEnd {
+        sources,
+        graph,
+        system,
+        diagnostics,
+    }
+}
+
+/// The causal equations of a `.bg` file, with `consts` overriding its `const`s.
+/// `Err` holds every error (and warning) found, rendered with file, line, column and
+/// a source excerpt.
+pub fn compile_file(path: &Path, consts: &[(String, f64)]) -> Result<System, String> {
+    compile_file_with_warnings(path, consts).map(|(s, _)| s)
+}
+
+/// [`compile_file`], also returning the rendered warnings of a model that compiled
+/// (empty when there are none).
+pub fn compile_file_with_warnings(
+    path: &Path,
+    consts: &[(String, f64)],
+) -> Result<(System, String), String> {
+    compile_file_tracked(path, consts, &mut Vec::new())
+}
+
+/// [`compile_file_with_warnings`], also appending to `files` every file that was read
+/// (the model, its imports, its CSV tables), whether or not it compiled: what a build
+/// script must watch.
+pub fn compile_file_tracked(
+    path: &Path,
+    consts: &[(String, f64)],
+    files: &mut Vec<PathBuf>,
+) -> Result<(System, String), String> {
+    let mut out = front_end(path, consts, Until::System);
+    files.extend(out.files().map(Path::to_path_buf));
+    let rendered = out.rendered();
+    match out.system.take() {
+        Some(s) => Ok((s, rendered)),
+        None if rendered.trim().is_empty() => Err(format!("{}: no model produced", path.display())),
+        None => Err(rendered.trim_end().to_string()),
+    }
+}
