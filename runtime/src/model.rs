@@ -137,6 +137,29 @@ pub enum ElementKind {
 }
 
 impl ElementKind {
+    pub const ALL: [ElementKind; 13] = [
+        ElementKind::Se,
+        ElementKind::Sf,
+        ElementKind::MSe,
+        ElementKind::MSf,
+        ElementKind::I,
+        ElementKind::C,
+        ElementKind::R,
+        ElementKind::TF,
+        ElementKind::MTF,
+        ElementKind::GY,
+        ElementKind::MGY,
+        ElementKind::Zero,
+        ElementKind::One,
+    ];
+
+    /// The kind a `.bg` keyword names (the inverse of [`ElementKind::keyword`]).
+    pub fn from_keyword(keyword: &str) -> Option<ElementKind> {
+        ElementKind::ALL
+            .into_iter()
+            .find(|k| k.keyword() == keyword)
+    }
+
     pub fn is_junction(self) -> bool {
         matches!(self, ElementKind::Zero | ElementKind::One)
     }

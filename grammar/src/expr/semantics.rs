@@ -234,9 +234,18 @@ mod tests {
     #[test]
     fn known_powers_are_the_run_time_powers() {
         let x = 1.1f64;
-        assert_eq!(apply_bin_known(BinOp::Pow, x, 3.0).to_bits(), x.powi(3).to_bits());
-        assert_eq!(apply_bin_known(BinOp::Pow, x, -2.0).to_bits(), x.powi(-2).to_bits());
-        assert_eq!(apply_bin_known(BinOp::Pow, x, 0.5).to_bits(), x.powf(0.5).to_bits());
+        assert_eq!(
+            apply_bin_known(BinOp::Pow, x, 3.0).to_bits(),
+            x.powi(3).to_bits()
+        );
+        assert_eq!(
+            apply_bin_known(BinOp::Pow, x, -2.0).to_bits(),
+            x.powi(-2).to_bits()
+        );
+        assert_eq!(
+            apply_bin_known(BinOp::Pow, x, 0.5).to_bits(),
+            x.powf(0.5).to_bits()
+        );
     }
 
     #[test]

@@ -2,8 +2,8 @@
 //! submodels are not expanded. Every node keeps the [`Span`] of its source text.
 
 use crate::diagnostic::Span;
-use crate::elaborate::ElementKind;
 use crate::expr::BinOp;
+use bgc_runtime::ElementKind;
 
 /// A plain identifier.
 #[derive(Clone, Debug, PartialEq)]

@@ -10,9 +10,9 @@
 pub mod ast;
 
 use crate::diagnostic::{Diagnostic, FileId, Span};
-use crate::elaborate::ElementKind;
 use crate::expr::BinOp;
 use ast::*;
+use bgc_runtime::ElementKind;
 use pest::iterators::Pair;
 use pest::Parser as _;
 
@@ -622,21 +622,8 @@ impl Builder {
             Rule::element_decl => {
                 let kp = k.next()?;
                 let kind_span = self.span(&kp);
-                let kind = match kp.as_str() {
-                    "Se" => ElementKind::Se,
-                    "Sf" => ElementKind::Sf,
-                    "MSe" => ElementKind::MSe,
-                    "MSf" => ElementKind::MSf,
-                    "I" => ElementKind::I,
-                    "C" => ElementKind::C,
-                    "R" => ElementKind::R,
-                    "TF" => ElementKind::TF,
-                    "MTF" => ElementKind::MTF,
-                    "GY" => ElementKind::GY,
-                    "MGY" => ElementKind::MGY,
-                    "0" => ElementKind::Zero,
-                    _ => ElementKind::One,
-                };
+                // The grammar admits only element keywords here.
+                let kind = ElementKind::from_keyword(kp.as_str()).unwrap_or(ElementKind::One);
                 let name = self.decl_name(k.next()?);
                 let law = match k.next() {
                     None => LawSyntax::None,

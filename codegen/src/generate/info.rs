@@ -1,0 +1,129 @@
+//! Code generation, the `ModelInfo` literal.
+
+use super::*;
+
+impl Gen<'_> {
+    pub(super) fn info_fn(&self) -> TokenStream {
+        let info = &self.s.info;
+        let name = str_lit(&info.name);
+        let states = info.states.iter().map(|s| {
+            let n = str_lit(&s.name);
+            let kind = match s.kind {
+                StateKind::Momentum => quote!(Momentum),
+                StateKind::Displacement => quote!(Displacement),
+                StateKind::Integral => quote!(Integral),
+            };
+            let el = match s.element {
+                Some(e) => {
+                    let e = usize_lit(e);
+                    quote!(Some(#e))
+                }
+                None => quote!(None),
+            };
+            quote!((#n, StateKind::#kind, #el))
+        });
+        let params = info.parameters.iter().map(|p| {
+            let n = str_lit(&p.name);
+            let d = lit(p.default).ts;
+            let u = match &p.unit {
+                Some(u) => {
+                    let u = str_lit(u);
+                    quote!(Some(#u))
+                }
+                None => quote!(None),
+            };
+            quote!((#n, #d, #u))
+        });
+        let elements = info.elements.iter().map(|e| {
+            let n = str_lit(&e.name);
+            let kind = format_ident!("{}", element_kind(e.kind));
+            let bonds = e.bonds.iter().map(|b| usize_lit(*b));
+            let mods = e.modulated_by.iter().map(|m| match m {
+                SignalSource::State(i) => {
+                    let i = usize_lit(*i);
+                    quote!(SignalSource::State(#i))
+                }
+                SignalSource::Bond(i) => {
+                    let i = usize_lit(*i);
+                    quote!(SignalSource::Bond(#i))
+                }
+            });
+            quote!((#n, ElementKind::#kind, &[#(#bonds),*], &[#(#mods),*]))
+        });
+        let bonds = info.bonds.iter().map(|b| {
+            let n = str_lit(&b.name);
+            let (f, t) = (usize_lit(b.from), usize_lit(b.to));
+            quote!((#n, #f, #t))
+        });
+        let groups = info.groups.iter().map(|g| {
+            let n = str_lit(&g.name);
+            let els = g.elements.iter().map(|e| usize_lit(*e));
+            quote!((#n, &[#(#els),*]))
+        });
+        let outputs = info.outputs.iter().map(|o| str_lit(o));
+        let initial_condition = match info.initial_condition {
+            bgc_runtime::InitialCondition::Given => quote!(Given),
+            bgc_runtime::InitialCondition::Equilibrium => quote!(Equilibrium),
+        };
+        quote! {
+            #[allow(clippy::all)]
+            fn info(&self) -> &::bgc_runtime::ModelInfo {
+                use ::bgc_runtime::{
+                    BondInfo, ElementInfo, ElementKind, GroupInfo, ModelInfo, ParameterInfo,
+                    SignalSource, StateInfo, StateKind,
+                };
+                type Element = (&'static str, ElementKind, &'static [usize], &'static [SignalSource]);
+                static STATES: &[(&str, StateKind, Option<usize>)] = &[#(#states),*];
+                static PARAMETERS: &[(&str, f64, Option<&str>)] = &[#(#params),*];
+                static ELEMENTS: &[Element] = &[#(#elements),*];
+                static BONDS: &[(&str, usize, usize)] = &[#(#bonds),*];
+                static GROUPS: &[(&str, &[usize])] = &[#(#groups),*];
+                static OUTPUTS: &[&str] = &[#(#outputs),*];
+                static INFO: ::std::sync::OnceLock<ModelInfo> = ::std::sync::OnceLock::new();
+                INFO.get_or_init(|| ModelInfo {
+                    name: #name.to_string(),
+                    states: STATES
+                        .iter()
+                        .map(|&(name, kind, element)| StateInfo { name: name.to_string(), kind, element })
+                        .collect(),
+                    parameters: PARAMETERS
+                        .iter()
+                        .map(|&(name, default, unit)| ParameterInfo {
+                            name: name.to_string(),
+                            default,
+                            unit: unit.map(str::to_string),
+                        })
+                        .collect(),
+                    elements: ELEMENTS
+                        .iter()
+                        .map(|&(name, kind, bonds, modulated_by)| ElementInfo {
+                            name: name.to_string(),
+                            kind,
+                            bonds: bonds.to_vec(),
+                            modulated_by: modulated_by.to_vec(),
+                        })
+                        .collect(),
+                    bonds: BONDS
+                        .iter()
+                        .map(|&(name, from, to)| BondInfo { name: name.to_string(), from, to })
+                        .collect(),
+                    groups: GROUPS
+                        .iter()
+                        .map(|&(name, elements)| GroupInfo {
+                            name: name.to_string(),
+                            elements: elements.to_vec(),
+                        })
+                        .collect(),
+                    outputs: OUTPUTS.iter().map(|o| o.to_string()).collect(),
+                    initial_condition: ::bgc_runtime::InitialCondition::#initial_condition,
+                })
+            }
+        }
+    }
+}
+
+/// The variant name of an element kind in generated code: its `Debug` name, which
+/// is the Rust variant's, so there is no second table to keep in step.
+pub(super) fn element_kind(k: ElementKind) -> String {
+    format!("{k:?}")
+}
