@@ -1,4 +1,5 @@
-//! The `.bg` language, from text to causal equations.
+//! The whole `.bg` language, from text to causal equations (this crate lives in
+//! `grammar/`, but holds every stage, not only the pest grammar: see `grammar/README.md`).
 //!
 //! The pipeline, one module a stage, each owning its data types and returning every
 //! diagnostic it found:
