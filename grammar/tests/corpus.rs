@@ -3,7 +3,7 @@
 //! of the rendered diagnostics).
 
 use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::{dump, elaborate_file, Graph, Law, Quantity};
+use bgc_lang::elaborate::{dump, elaborate_file, Graph};
 use bgc_lang::render_diagnostics;
 use std::path::{Path, PathBuf};
 
@@ -35,79 +35,11 @@ fn consts_of(path: &Path) -> Vec<(String, f64)> {
         .collect()
 }
 
-/// The guarantees documented in `elaborate/graph.rs`, checked on every valid graph.
+/// The guarantees documented in `elaborate/graph.rs` (`Graph::validate`), checked on
+/// every valid graph: release test builds skip the debug-build check in elaboration.
 fn check_graph_guarantees(g: &Graph, path: &Path) {
-    let p = path.display();
-    let mut names = std::collections::HashSet::new();
-    for (idx, e) in g.elements.iter().enumerate() {
-        assert!(names.insert(&e.name), "{p}: element name {} twice", e.name);
-        // Junctions have no law; every other element has one.
-        assert_eq!(
-            e.kind.is_junction(),
-            e.law == Law::None,
-            "{p}: law of {}",
-            e.name
-        );
-        if e.kind.is_two_port() {
-            assert_eq!(e.bonds.len(), 2, "{p}: bonds of {}", e.name);
-        } else if !e.kind.is_junction() {
-            assert_eq!(e.bonds.len(), 1, "{p}: bonds of {}", e.name);
-        }
-        for b in &e.bonds {
-            let bond = &g.bonds[*b];
-            assert!(
-                bond.from == idx || bond.to == idx,
-                "{p}: {} lists a bond not its own",
-                e.name
-            );
-        }
-        // Every bond of the graph at this element is listed exactly once.
-        let attached = g
-            .bonds
-            .iter()
-            .filter(|b| b.from == idx || b.to == idx)
-            .count();
-        assert_eq!(attached, e.bonds.len(), "{p}: bonds of {}", e.name);
-    }
-    let mut bond_names = std::collections::HashSet::new();
-    for b in &g.bonds {
-        assert!(
-            bond_names.insert(&b.name),
-            "{p}: bond name {} twice",
-            b.name
-        );
-        assert!(b.from < g.elements.len() && b.to < g.elements.len() && b.from != b.to);
-    }
-    for (i, par) in g.params.iter().enumerate() {
-        par.default.for_each_leaf(&mut |q| {
-            assert!(
-                matches!(q, Quantity::Param(j) if *j < i),
-                "{p}: default of {} reads {q:?}",
-                par.name
-            );
-        });
-    }
-    for (i, s) in g.signals.iter().enumerate() {
-        s.expr.for_each_leaf(&mut |q| {
-            if let Quantity::Signal(j) = q {
-                assert!(*j < i, "{p}: signal {} reads a later signal", s.name);
-            }
-            assert!(!matches!(
-                q,
-                Quantity::OwnEffort(_) | Quantity::OwnFlow(_) | Quantity::OwnState
-            ));
-        });
-    }
-    for t in &g.tables {
-        assert!(!t.xs.is_empty() && t.xs.len() == t.ys.len());
-        assert!(
-            t.xs.windows(2).all(|w| w[0] < w[1]),
-            "{p}: table {}",
-            t.name
-        );
-    }
-    for gr in &g.groups {
-        assert!(gr.elements.iter().all(|e| *e < g.elements.len()));
+    if let Err(broken) = g.validate() {
+        panic!("{}: {}", path.display(), broken.join("; "));
     }
 }
 

@@ -21,6 +21,7 @@ mod elab;
 pub mod graph;
 pub mod suggest;
 mod table;
+mod valid;
 
 pub use dump::{dump, expr_string};
 pub use graph::*;
@@ -61,7 +62,16 @@ pub fn elaborate_source(
     file: FileId,
     consts: &[(String, f64)],
 ) -> (Option<Graph>, Vec<Diagnostic>) {
-    crate::diagnostic::with_big_stack(file, move || elab::run(sources, file, consts))
+    let (graph, diags) =
+        crate::diagnostic::with_big_stack(file, move || elab::run(sources, file, consts));
+    if let Some(g) = &graph {
+        debug_assert_eq!(
+            g.validate(),
+            Ok(()),
+            "the elaborator broke a graph guarantee"
+        );
+    }
+    (graph, diags)
 }
 
 /// Reads a text file; a file that is not UTF-8 is an error, not a panic.
