@@ -41,7 +41,25 @@ pub enum BinOp {
     Or,
 }
 
+/// Binding strength of a prefix `-` or `!`: above `*`, below `^` (`-x^2` is
+/// `-(x^2)`), as in `grammar/bg.pest`.
+pub const UNARY_PRECEDENCE: u8 = 6;
+
 impl BinOp {
+    /// Binding strength, as in `grammar/bg.pest`: `||` < `&&` < comparisons (all six
+    /// on one level, left-associative) < `+ -` < `* /` < unary < `^`. Every printer
+    /// uses this one table, so what it prints parses back to the same tree.
+    pub fn precedence(self) -> u8 {
+        match self {
+            BinOp::Or => 1,
+            BinOp::And => 2,
+            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => 3,
+            BinOp::Add | BinOp::Sub => 4,
+            BinOp::Mul | BinOp::Div => 5,
+            BinOp::Pow => 7,
+        }
+    }
+
     pub fn symbol(self) -> &'static str {
         match self {
             BinOp::Add => "+",

@@ -3,19 +3,8 @@
 //! Used by snapshot tests and by anyone who wants to look at an elaborated model.
 
 use super::graph::*;
-use crate::expr::{BinOp, Expr};
+use crate::expr::{BinOp, Expr, UNARY_PRECEDENCE};
 use std::fmt::Write as _;
-
-fn prec(op: BinOp) -> u8 {
-    match op {
-        BinOp::Or => 1,
-        BinOp::And => 2,
-        BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => 3,
-        BinOp::Add | BinOp::Sub => 4,
-        BinOp::Mul | BinOp::Div => 5,
-        BinOp::Pow => 7,
-    }
-}
 
 /// How a quantity is written in the dump.
 pub fn quantity_name(g: &Graph, q: &Quantity) -> String {
@@ -93,18 +82,18 @@ fn write_expr(g: &Graph, e: &GExpr, outer: u8, s: &mut String) {
         }
         Expr::Leaf(q) => s.push_str(&quantity_name(g, q)),
         Expr::Neg(a) | Expr::Not(a) => {
-            let paren = outer > 6;
+            let paren = outer > UNARY_PRECEDENCE;
             if paren {
                 s.push('(');
             }
             s.push(if matches!(e, Expr::Neg(_)) { '-' } else { '!' });
-            write_expr(g, a, 6, s);
+            write_expr(g, a, UNARY_PRECEDENCE, s);
             if paren {
                 s.push(')');
             }
         }
         Expr::Bin(op, a, b) => {
-            let p = prec(*op);
+            let p = op.precedence();
             let paren = p < outer;
             if paren {
                 s.push('(');

@@ -2,7 +2,7 @@
 //! (`spring.e = spring.q / c_spring_C`, `d(mass.p)/dt = mass.e`).
 
 use super::ir::{IrExpr, Leaf, Step, System, VarId, VarKind};
-use crate::expr::{BinOp, Expr};
+use crate::expr::{BinOp, Expr, UNARY_PRECEDENCE};
 use bgc_runtime::ModelInfo;
 
 /// Prints an expression with the fewest parentheses that keep its meaning.
@@ -14,19 +14,7 @@ pub fn format_expr<L>(
     fmt(e, leaf, table, 0)
 }
 
-fn precedence(op: BinOp) -> u8 {
-    match op {
-        BinOp::Or => 1,
-        BinOp::And => 2,
-        BinOp::Eq | BinOp::Ne => 3,
-        BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 4,
-        BinOp::Add | BinOp::Sub => 5,
-        BinOp::Mul | BinOp::Div => 6,
-        BinOp::Pow => 8,
-    }
-}
-
-const UNARY: u8 = 7;
+const UNARY: u8 = UNARY_PRECEDENCE;
 
 fn number(v: f64) -> String {
     if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15 {
@@ -50,7 +38,7 @@ fn fmt<L>(
         Expr::Neg(a) => wrap(format!("-{}", fmt(a, leaf, table, UNARY + 1)), UNARY),
         Expr::Not(a) => wrap(format!("!{}", fmt(a, leaf, table, UNARY + 1)), UNARY),
         Expr::Bin(op, a, b) => {
-            let p = precedence(*op);
+            let p = op.precedence();
             // Left-associative, except `^`.
             let (pa, pb) = if *op == BinOp::Pow {
                 (p + 1, p)
@@ -234,5 +222,34 @@ impl System {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::format_expr;
+    use crate::expr::{BinOp, Expr};
+
+    fn print(e: &Expr<&str>) -> String {
+        format_expr(e, &|l: &&str| l.to_string(), &|_| "table".into())
+    }
+
+    #[test]
+    fn comparisons_share_one_level_as_in_the_grammar() {
+        let (a, b, c) = (Expr::Leaf("a"), Expr::Leaf("b"), Expr::Leaf("c"));
+        let right = Expr::bin(
+            BinOp::Eq,
+            a.clone(),
+            Expr::bin(BinOp::Lt, b.clone(), c.clone()),
+        );
+        assert_eq!(print(&right), "a == (b < c)");
+        let left = Expr::bin(BinOp::Lt, Expr::bin(BinOp::Eq, a, b), c);
+        assert_eq!(print(&left), "a == b < c");
+        let neg_pow = Expr::Neg(Box::new(Expr::bin(
+            BinOp::Pow,
+            Expr::Leaf("x"),
+            Expr::Num(2.0),
+        )));
+        assert_eq!(print(&neg_pow), "-x ^ 2");
     }
 }
