@@ -16,18 +16,31 @@
 //! - [`compare`]: residual sums of two models' outputs, integrated in one solve.
 //! - [`linearize`]: linearisation about an operating point, modes, frequencies.
 //! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
+//!
+//! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
+//! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`]
+//! and the studies it runs: [`sweep`], [`compare`], [`linearize`], [`doe`].
+//! Without them the crate is the metadata, scalars, math and activity analysis that
+//! the language crate needs, and builds neither diffsol nor clap.
 
 pub mod activity;
 pub mod beam;
+#[cfg(feature = "cli")]
 pub mod cli;
+#[cfg(feature = "cli")]
 pub mod compare;
+#[cfg(feature = "cli")]
 pub mod doe;
+#[cfg(feature = "solver")]
 pub mod equilibrium;
+#[cfg(feature = "cli")]
 pub mod linearize;
 pub mod math;
 pub mod model;
 pub mod scalar;
+#[cfg(feature = "solver")]
 pub mod solve;
+#[cfg(feature = "cli")]
 pub mod sweep;
 
 pub use model::{
