@@ -255,13 +255,10 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
         .filter_map(|s| s.split_once('='))
         .map(|(n, v)| (n.trim().to_string(), v.trim().parse().unwrap_or(f64::NAN)))
         .collect();
-    let points_file = match &args.points {
-        Some(p) => Some(PointsFileRecord {
-            path: p.display().to_string(),
-            hash: files::content_hash(&std::fs::read(p).unwrap_or_default()),
-        }),
-        None => None,
-    };
+    let points_file = args.points.as_ref().map(|p| PointsFileRecord {
+        path: p.display().to_string(),
+        hash: files::content_hash(&std::fs::read(p).unwrap_or_default()),
+    });
     let file_text = args.model_file.as_ref().and_then(|f| std::fs::read(f).ok());
     let groups: Vec<String> = info.groups.iter().map(|g| g.name.clone()).collect();
     let metric_names: Vec<String> = metrics.iter().map(Metric::column).collect();
