@@ -22,7 +22,10 @@
 //!   [`AdaptiveOptions::cells`] cells per factor, then every cell whose evaluated
 //!   nodes (its corners and any node a finer neighbour put on its faces) disagree
 //!   about the threshold is split into `2^k` children, until
-//!   [`AdaptiveOptions::depth`] levels. Runs concentrate along the boundary: their
+//!   [`AdaptiveOptions::depth`] levels; a cell whose corners disagree is not split
+//!   further once its parent's multilinear interpolant classified its corners rightly
+//!   and predicted them to within [`AdaptiveOptions::tolerance`] of their spread (the
+//!   boundary is resolved there). Runs concentrate along the boundary: their
 //!   number grows with the boundary's size (a curve in 2-D, a surface in 3-D), not
 //!   with the box's volume. A point is classified by the leaf cell holding it: by its
 //!   corners when they agree, else (a finest cell the boundary crosses) by the
