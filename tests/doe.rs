@@ -181,7 +181,7 @@ fn zone_search_is_reused_and_scored_without_new_runs() {
     let points = std::fs::read_to_string(out_dir.join("points.csv")).unwrap();
     let r = rows(&points);
     assert_eq!(r[0], ["k_s", "c_s", "unsprung.max_ra", "inside", "error"]);
-    assert!(r.len() >= 1 + 9, "{points}");
+    assert!(r.len() > 9, "{points}");
     assert!(std::fs::read_to_string(out_dir.join("zone.svg"))
         .unwrap()
         .contains("<svg"));

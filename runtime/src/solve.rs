@@ -661,7 +661,7 @@ fn tolerance_scales(
     } else {
         h
     };
-    let states = (0..n)
+    (0..n)
         .map(|i| {
             let second: f64 = (0..n).map(|j| jac[i * n + j] * dx0[j]).sum();
             scale(
@@ -671,8 +671,7 @@ fn tolerance_scales(
                     .max(second.abs() * h * h / 2.0),
             )
         })
-        .collect();
-    states
+        .collect()
 }
 
 fn integrate(

@@ -168,8 +168,6 @@ pub fn eval_fixed(e: &IrExpr, params: &[f64], consts: &[f64], tables: &[TableDat
     crate::expr::semantics::evaluate(e, &leaf, &table)
 }
 
-/// The states and bonds element `el`'s law reads, through signals transitively; its
-
 /// Builds the system; the causality must be valid.
 pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
     let mut b = Builder {
