@@ -677,3 +677,29 @@ fn a_hostile_model_path_adds_nothing_to_the_generated_crate() {
     assert!(!root.join("PWNED").exists());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// `check` answers "can this be simulated?": models that elaborate but fail causality
+/// or equation derivation exit 1 with the diagnostic of that stage.
+#[test]
+fn check_runs_causality_and_equations() {
+    let cases = [
+        (
+            "check_derivative.bg",
+            "model d {\n    Se battery = 1;\n    0 node;\n    C cap = 1e-3;\n    battery -> node;\n    node -> cap;\n}\n",
+            "derivative causality",
+        ),
+        (
+            "check_inverted.bg",
+            "model inv {\n    Se s = 1;\n    0 n;\n    R drag: e = f * abs(f);\n    s -> n;\n    n -> drag;\n}\n",
+            "would have to be inverted",
+        ),
+    ];
+    for (name, model, expected) in cases {
+        let path = temp_file(name, model);
+        let out = bgc(&["check", path.to_str().unwrap()]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(expected), "{name}: {err}");
+        assert!(!text(&out.stdout).contains("is valid"), "{name}");
+    }
+}

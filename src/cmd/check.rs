@@ -1,6 +1,7 @@
-//! `bgc check FILE [--const NAME=VALUE]...`: parse and elaborate a model, print every
-//! error and warning to stderr and, when the model is valid, a one-line summary to
-//! stdout. Exit 0 valid (warnings allowed), 1 errors (including an unreadable file),
+//! `bgc check FILE [--const NAME=VALUE]...`: parse and elaborate a model, assign
+//! causality and derive its causal equations (so that "valid" means "can be
+//! simulated"), print every error and warning to stderr and, when the model is valid,
+//! a one-line summary to stdout. Exit 0 valid (warnings allowed), 1 errors (including an unreadable file),
 //! 2 usage errors (clap).
 
 use bgc_lang::driver::{front_end, Until};
@@ -41,13 +42,15 @@ fn count(n: usize, what: &str) -> String {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let out = front_end(&args.file, &args.consts, Until::Graph);
+    // Causality and equations too: derivative causality, nonlinear algebraic loops and
+    // inverted laws elaborate fine but cannot be simulated.
+    let out = front_end(&args.file, &args.consts, Until::System);
     if !out.diagnostics.is_empty() {
         eprint!("{}", out.rendered());
     }
     let diags = &out.diagnostics;
-    match &out.graph {
-        Some(g) => {
+    match (&out.graph, &out.system) {
+        (Some(g), Some(_)) => {
             let mut text = String::new();
             if args.dump {
                 text.push_str(&bgc_lang::elaborate::dump(g));
@@ -80,6 +83,6 @@ pub fn run(args: Args) -> ExitCode {
             ));
             super::print_stdout(&text, ExitCode::SUCCESS)
         }
-        None => super::failed(&args.file, diags),
+        _ => super::failed(&args.file, diags),
     }
 }

@@ -14,6 +14,15 @@ impl El<'_> {
         span: Span,
     ) -> Option<String> {
         let target = self.scopes[scope].declare_into;
+        // Only values can shadow: an element or group named `t` is no value, and
+        // using it as one is reported where it is used.
+        let is_value = matches!(
+            entity,
+            Entity::Param(_) | Entity::Signal(_) | Entity::Const(_) | Entity::Table(_)
+        );
+        if is_value && self.shadows_builtin(name, span) {
+            return None;
+        }
         if let Some(prev) = self.scopes[target].names.get(name) {
             let prev = prev.span;
             let full = format!("{}{}", self.scopes[target].prefix, name);
@@ -33,6 +42,25 @@ impl El<'_> {
             .names
             .insert(name.to_string(), Decl { entity, span });
         Some(format!("{}{}", self.scopes[target].prefix, name))
+    }
+
+    /// Reports a declaration named like a built-in (`t`, `pi`, a function): it would
+    /// silently change what every use of the name means.
+    pub(super) fn shadows_builtin(&mut self, name: &str, span: Span) -> bool {
+        let Some(meaning) = builtin_meaning(name) else {
+            return false;
+        };
+        self.once(
+            span,
+            "builtin",
+            Diagnostic::error(
+                format!("`{name}` is {meaning}; a declaration cannot take its name"),
+                span,
+                "would shadow the built-in",
+            )
+            .with_note("choose another name"),
+        );
+        true
     }
 
     pub(super) fn prefix_of(&self, scope: ScopeId) -> String {
@@ -207,6 +235,19 @@ impl El<'_> {
                     return;
                 };
                 let full = format!("{}{}", self.prefix_of(scope), n);
+                if full == "time" {
+                    // The CSV's first column is the time; a second `time` column could
+                    // not be told apart (nor selected with `--columns`).
+                    self.error(
+                        Diagnostic::error(
+                            "an output cannot be named `time`",
+                            name.span,
+                            "the name of the time column of the results",
+                        )
+                        .with_note("choose another name, e.g. `output time_s = ...;`"),
+                    );
+                    return;
+                }
                 if let Some(prev) = self.outputs.iter().find(|o| o.name == full) {
                     let prev = prev.span;
                     self.once(
@@ -304,6 +345,9 @@ impl El<'_> {
                         *span,
                         "too many iterations",
                     ));
+                    return;
+                }
+                if self.shadows_builtin(&var.name, var.span) {
                     return;
                 }
                 let into = self.scopes[scope].declare_into;
@@ -635,5 +679,22 @@ impl El<'_> {
             ok = false;
         }
         ok.then_some((xs, ys))
+    }
+}
+
+/// What a built-in name means, if `name` is one: declaring it would silently change
+/// the meaning of every use (`param t` would freeze time, `table sin` would be ignored
+/// in favour of the function).
+fn builtin_meaning(name: &str) -> Option<String> {
+    match name {
+        "t" => Some("the simulation time".to_string()),
+        "pi" => Some("the built-in constant π".to_string()),
+        _ => crate::expr::Func::from_name(name).map(|f| {
+            format!(
+                "a built-in function of {} argument{}",
+                f.arity(),
+                if f.arity() == 1 { "" } else { "s" }
+            )
+        }),
     }
 }
