@@ -738,6 +738,31 @@ pub fn structural_origins(g: &Graph, c: &Causality, start: BondVar) -> BTreeSet<
     origins
 }
 
+/// The 2-ports (TF, GY, MTF, MGY) the structural walk of [`structural_origins`] passes
+/// through from `start`: the elements that couple a storage element in derivative
+/// causality to the states it depends on, which the diagnostic names.
+fn two_ports_on_the_way(g: &Graph, c: &Causality, start: BondVar) -> BTreeSet<ElementId> {
+    let mut seen = BTreeSet::new();
+    let mut two_ports = BTreeSet::new();
+    let mut stack = vec![start];
+    while let Some(v) = stack.pop() {
+        if !seen.insert(v) {
+            continue;
+        }
+        let el = computed_by(g, c, v);
+        let kind = g.elements[el].kind;
+        if kind.is_two_port() {
+            two_ports.insert(el);
+        }
+        let terminal = kind.is_source()
+            || (kind.is_storage() && c.storage[el] == Some(StorageCausality::Integral));
+        if !terminal {
+            stack.extend(structural_inputs(g, c, v));
+        }
+    }
+    two_ports
+}
+
 fn state_name(g: &Graph, el: ElementId) -> String {
     let e = &g.elements[el];
     match e.kind {
@@ -781,16 +806,53 @@ fn derivative_diagnostic(g: &Graph, c: &Causality, el: ElementId, b: BondId) -> 
     } else {
         c.effort_setter(g, b)
     };
+    let through: Vec<String> = two_ports_on_the_way(g, c, input)
+        .into_iter()
+        .map(|t| describe(g, t))
+        .collect();
+    let through_text = if through.is_empty() {
+        String::new()
+    } else {
+        format!(" through {}", through.join(", "))
+    };
+    // Lumping only fits when other storage elements of the same kind impose the state:
+    // name how many, so "the two inertias" is said only when there are two.
+    let same_kind = origins
+        .iter()
+        .filter(|&&o| g.elements[o].kind == e.kind)
+        .count();
+    let lump = match (e.kind, same_kind) {
+        (_, 0) => String::new(),
+        (ElementKind::I, 1) => ", or lump the two inertias into one element".to_string(),
+        (ElementKind::I, n) => format!(", or lump the {} inertias into one element", n + 1),
+        (_, 1) => ", or lump the two compliances into one element".to_string(),
+        (_, n) => format!(", or lump the {} compliances into one element", n + 1),
+    };
+    let reflected = if through.is_empty() || lump.is_empty() {
+        ""
+    } else {
+        " (its parameter reflected through the 2-port's modulus)"
+    };
+    let (inertia_place, compliance_place) = match through.as_slice() {
+        [] => (
+            "the body it moves with".to_string(),
+            "what fixes its effort".to_string(),
+        ),
+        [one] => (one.clone(), one.clone()),
+        many => {
+            let all = format!("the nearest of {}", many.join(", "));
+            (all.clone(), all)
+        }
+    };
     let remedy = match e.kind {
-        ElementKind::I => {
+        ElementKind::I => format!(
             "insert a stiff parasitic spring (a C, with a damper R if wanted) between this \
-             inertia and the body it moves with, as the thesis does (ch. 5.2), or lump the \
-             two inertias into one element"
-        }
-        _ => {
+             inertia and {inertia_place}{lump}{reflected}"
+        ),
+        _ => format!(
             "insert a small parasitic mass (an I) or a resistor between this compliance and \
-             what fixes its effort, or lump it with the compliance it is in parallel with"
-        }
+             {compliance_place}{lump}{reflected}"
+        ),
     };
     Diagnostic::error(
         format!(
@@ -799,7 +861,7 @@ fn derivative_diagnostic(g: &Graph, c: &Causality, el: ElementId, b: BondId) -> 
             describe(g, el)
         ),
         e.span,
-        format!("its {var} is imposed, so its state depends on {depends}"),
+        format!("its {var} is imposed{through_text}, so its state depends on {depends}"),
     )
     .with_label(
         g.bonds[b].span,
