@@ -37,6 +37,7 @@ pub mod groups;
 pub mod partition;
 pub mod power;
 mod render;
+pub use render::Section;
 mod report;
 
 pub use report::*;
@@ -179,7 +180,18 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
 impl ActivityReport {
     /// The readable report: ranking, per-junction RA, conditioned bonds, partitions
     /// with roles and signals, groups' maximum RA with verdict, power balance.
+    /// The summary followed by every section (`--detail`).
     pub fn render_text(&self) -> String {
-        render::render(self)
+        render::render(self, &|_| true)
+    }
+
+    /// The summary alone (at most about 25 lines): what `bgc activity` prints by default.
+    pub fn render_summary(&self) -> String {
+        render::render(self, &|_| false)
+    }
+
+    /// The summary followed by the named sections, in the report's order.
+    pub fn render_sections(&self, sections: &[Section]) -> String {
+        render::render(self, &|s| sections.contains(&s))
     }
 }

@@ -99,6 +99,13 @@ pub struct ActivityArgs {
     /// Write the report as JSON (schema: runtime/ACTIVITY_SCHEMA.md).
     #[arg(long)]
     pub json: bool,
+    /// Print every section of the report after the summary.
+    #[arg(long)]
+    pub detail: bool,
+    /// Print this section after the summary (repeatable): bonds, junctions,
+    /// conditioned, partitions, removable, causality, groups, power, warnings.
+    #[arg(long = "section", value_name = "NAME")]
+    pub sections: Vec<String>,
 }
 
 #[derive(Parser, Debug)]
@@ -205,6 +212,19 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
             args.threshold
         ));
     }
+    let mut sections = Vec::new();
+    for name in &args.sections {
+        match crate::activity::Section::from_name(name) {
+            Some(section) => sections.push(section),
+            None => {
+                let valid: Vec<&str> = crate::activity::Section::ALL
+                    .iter()
+                    .map(|s| s.name())
+                    .collect();
+                return usage(&unknown("section", name, &valid));
+            }
+        }
+    }
     let k = model.prepare(&overrides);
     let sim_args = with_model_defaults(&args.sim, info, &k);
     let t_end = sim_args.t_end.unwrap_or(DEFAULT_END_TIME);
@@ -227,7 +247,12 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
             serde_json::to_writer_pretty(&mut *w, &report).map_err(json_io_error)?;
             writeln!(w)
         } else {
-            write!(w, "{}", report.render_text())
+            let text = if args.detail {
+                report.render_text()
+            } else {
+                report.render_sections(&sections)
+            };
+            write!(w, "{text}")
         }
     });
     if let Err(e) = written {

@@ -5,7 +5,7 @@ use std::collections::BTreeSet;
 
 use bgc_runtime::activity::{
     analyze, ActivityReport, AnalysisOptions, BondMeasurement, HalfArrow, Partition, Quantity,
-    Replacement, Role, Scenario, SignalKind, SourceKind,
+    Replacement, Role, Scenario, Section, SignalKind, SourceKind,
 };
 use bgc_runtime::{
     BondInfo, ElementInfo, ElementKind, GroupInfo, ModelInfo, SignalSource, StateInfo, StateKind,
@@ -1446,4 +1446,70 @@ fn causality_of_the_conditioned_model_finds_conflicts_and_algebraic_loops() {
     let r = two_oscillators(0.5, false).run();
     assert!(r.causality.issues.is_empty(), "{:?}", r.causality.issues);
     assert!(r.causality.integral);
+}
+
+#[test]
+fn a_nested_alias_group_is_shown_once_with_its_nesting() {
+    // `flexible = [frame.flexible]`: two names for the same elements, inside a larger
+    // `frame` group.
+    let mut n = beam(1.0, 2.0);
+    let members: Vec<usize> = [
+        "mode[1]",
+        "mode_mass[1]",
+        "mode_spring[1]",
+        "P_mode[1]",
+        "Q_mode[1]",
+    ]
+    .iter()
+    .map(|e| n.info.element_index(e).unwrap())
+    .collect();
+    n.group("frame.flexible", &members);
+    let mut frame = members.clone();
+    frame.push(n.info.element_index("heave_mass").unwrap());
+    n.group("frame", &frame);
+    let r = n.run();
+    assert_eq!(r.groups[0].same_as, vec!["frame.flexible".to_string()]);
+    assert_eq!(r.groups[1].same_as, vec!["flexible".to_string()]);
+    assert_eq!(r.groups[0].inside, vec!["frame".to_string()]);
+    assert!(r.groups[2].same_as.is_empty() && r.groups[2].inside.is_empty());
+    let summary = r.render_summary();
+    let section = r.render_sections(&[Section::Groups])[summary.len()..].to_string();
+    for text in [summary, section] {
+        let verdicts: Vec<&str> = text.lines().filter(|l| l.contains("max RA")).collect();
+        // flexible (with its alias) and frame: two lines, not three.
+        assert_eq!(verdicts.len(), 2, "{text}");
+        assert!(
+            verdicts[0].contains("flexible (= frame.flexible) (inside frame)"),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn the_summary_leads_and_sections_follow_only_when_asked() {
+    let (_, r) = everything();
+    let summary = r.render_summary();
+    assert!(summary.lines().count() <= 25, "{summary}");
+    assert!(summary.starts_with(&format!("Activity report: {}", r.model)));
+    assert!(summary.contains("most active bonds:"));
+    assert!(summary.contains("power balance residual"));
+    // The five most active bonds, in rank order, and no more.
+    for b in &r.bonds {
+        let line = format!("{:>2}. {}:", b.rank, b.name);
+        assert_eq!(summary.contains(&line), b.rank <= 5, "{line}\n{summary}");
+    }
+    assert!(!summary.contains("== "));
+    let groups = r.render_sections(&[Section::Groups]);
+    assert!(groups.starts_with(&summary));
+    assert!(groups.contains("== Groups =="));
+    assert!(!groups.contains("== Partitions =="));
+    let full = r.render_text();
+    for section in Section::ALL {
+        if section == Section::Warnings && r.warnings.is_empty() {
+            continue;
+        }
+        let alone = r.render_sections(&[section]);
+        assert!(alone.len() > summary.len(), "{}", section.name());
+        assert!(full.contains(&alone[summary.len()..]), "{}", section.name());
+    }
 }

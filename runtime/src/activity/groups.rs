@@ -12,7 +12,14 @@ use super::report::{GroupActivity, JudgedEnd};
 
 pub(super) fn groups(g: &Graph, warnings: &mut Vec<String>) -> Vec<GroupActivity> {
     let ne = g.info.elements.len();
-    g.info
+    let sets: Vec<std::collections::BTreeSet<usize>> = g
+        .info
+        .groups
+        .iter()
+        .map(|group| group.elements.iter().copied().filter(|&e| e < ne).collect())
+        .collect();
+    let mut out: Vec<GroupActivity> = g
+        .info
         .groups
         .iter()
         .map(|group| {
@@ -68,7 +75,22 @@ pub(super) fn groups(g: &Graph, warnings: &mut Vec<String>) -> Vec<GroupActivity
                 driven_by: vec![],
                 removable: None,
                 removed_with: vec![],
+                same_as: vec![],
+                inside: vec![],
             }
         })
-        .collect()
+        .collect();
+    for (i, gi) in out.iter_mut().enumerate() {
+        for (j, other) in g.info.groups.iter().enumerate() {
+            if i == j || sets[i].is_empty() {
+                continue;
+            }
+            if sets[i] == sets[j] {
+                gi.same_as.push(other.name.clone());
+            } else if sets[i].is_subset(&sets[j]) {
+                gi.inside.push(other.name.clone());
+            }
+        }
+    }
+    out
 }

@@ -5,7 +5,7 @@
 use std::fmt::Write;
 
 use super::condition::fmt_ra;
-use super::report::{ActivityReport, Scenario, Signal};
+use super::report::{ActivityReport, GroupActivity, Scenario, Signal};
 
 fn sci(v: f64) -> String {
     format!("{v:.4e}")
@@ -26,14 +26,72 @@ fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), sci)
 }
 
-pub(super) fn render(r: &ActivityReport) -> String {
+/// A section of the full report, as named on the command line (`--section groups`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Section {
+    Bonds,
+    Junctions,
+    Conditioned,
+    Partitions,
+    Removable,
+    Causality,
+    Groups,
+    Power,
+    Warnings,
+}
+
+impl Section {
+    pub const ALL: [Section; 9] = [
+        Section::Bonds,
+        Section::Junctions,
+        Section::Conditioned,
+        Section::Partitions,
+        Section::Removable,
+        Section::Causality,
+        Section::Groups,
+        Section::Power,
+        Section::Warnings,
+    ];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Section::Bonds => "bonds",
+            Section::Junctions => "junctions",
+            Section::Conditioned => "conditioned",
+            Section::Partitions => "partitions",
+            Section::Removable => "removable",
+            Section::Causality => "causality",
+            Section::Groups => "groups",
+            Section::Power => "power",
+            Section::Warnings => "warnings",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Section> {
+        Section::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+/// The summary followed by the sections `want` selects.
+pub(super) fn render(r: &ActivityReport, want: &dyn Fn(Section) -> bool) -> String {
     let mut s = String::new();
     // Writing to a String cannot fail.
-    let _ = write_report(r, &mut s);
+    let _ = write_summary(r, &mut s);
+    let _ = write_report(r, want, &mut s);
     s
 }
 
-fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
+/// How many partitions and groups the summary lists before pointing at the section.
+const SUMMARY_ROWS: usize = 6;
+/// How many of the most active bonds the summary lists.
+const SUMMARY_BONDS: usize = 5;
+
+/// The answer first: model, window, threshold; per group the verdict; the
+/// partitions with role and size; the most active bonds; the power-balance residual.
+/// At most about 25 lines whatever the model's size (long lists are cut with a
+/// pointer to the full section).
+fn write_summary(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
     writeln!(s, "Activity report: {}", r.model)?;
     writeln!(
         s,
@@ -43,297 +101,444 @@ fn write_report(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
         r.threshold,
         sci(r.total_activity)
     )?;
-
-    writeln!(s, "\n== Bonds ranked by activity ==")?;
-    let w = r
-        .bonds
+    // Groups with the same elements (an alias of a nested group) are shown once.
+    let shown: Vec<&GroupActivity> = r
+        .groups
         .iter()
-        .map(|b| b.name.len())
-        .max()
-        .unwrap_or(4)
-        .max(4);
-    let we = r
-        .bonds
-        .iter()
-        .map(|b| b.from.len() + b.to.len() + 4)
-        .max()
-        .unwrap_or(4)
-        .max(4);
+        .enumerate()
+        .filter(|(i, g)| {
+            !r.groups[..*i]
+                .iter()
+                .any(|earlier| g.same_as.contains(&earlier.group))
+        })
+        .map(|(_, g)| g)
+        .collect();
+    if !shown.is_empty() {
+        writeln!(s, "groups:")?;
+    }
+    for g in shown.iter().take(SUMMARY_ROWS) {
+        writeln!(s, "  {}", group_verdict(g))?;
+    }
+    if shown.len() > SUMMARY_ROWS {
+        writeln!(
+            s,
+            "  ... {} more (--section groups)",
+            shown.len() - SUMMARY_ROWS
+        )?;
+    }
     writeln!(
         s,
-        "{:>4}  {:<w$}  {:<we$}  {:>11}  {:>7}  {:>11}",
-        "rank", "bond", "ends", "activity", "share", "work"
-    )?;
-    for b in &r.bonds {
-        writeln!(
-            s,
-            "{:>4}  {:<w$}  {:<we$}  {:>11}  {:>6.2}%  {:>11}",
-            b.rank,
-            b.name,
-            format!("{} -> {}", b.from, b.to),
-            sci(b.activity),
-            100.0 * b.share,
-            sci(b.work)
-        )?;
-    }
-
-    writeln!(s, "\n== Relative activity at junctions ==")?;
-    for j in &r.junctions {
-        writeln!(
-            s,
-            "{}-junction {} (A_max {}){}",
-            j.kind.symbol(),
-            j.junction,
-            sci(j.max_activity),
-            if j.idle { ", idle" } else { "" }
-        )?;
-        let w = j.bonds.iter().map(|b| b.bond.len()).max().unwrap_or(0);
-        let wo = j.bonds.iter().map(|b| b.other_end.len()).max().unwrap_or(0);
-        for b in &j.bonds {
-            writeln!(
-                s,
-                "    {:<w$}  to {:<wo$}  A {}  RA {}{}",
-                b.bond,
-                b.other_end,
-                sci(b.activity),
-                fmt_ra(b.ra),
-                if b.inactive { "  inactive" } else { "" }
-            )?;
+        "partitions: {} ({} conditioned bond(s){})",
+        r.partitions.len(),
+        r.conditioned.len(),
+        if r.causality.issues.is_empty() {
+            String::new()
+        } else {
+            format!(", {} causality finding(s)", r.causality.issues.len())
         }
-    }
-
-    writeln!(s, "\n== Conditioned bonds ==")?;
-    if r.conditioned.is_empty() && r.not_conditioned.is_empty() {
-        writeln!(s, "none: no bond is inactive at the threshold")?;
-    }
-    for c in &r.conditioned {
-        let table = match c.scenario {
-            Scenario::InternalBond => "internal bond, Table 4.1 (i)",
-            Scenario::ExternalElement => "external element, Table 4.1 (ii)/(iii)",
-            Scenario::TwoPort => "2-port, Table 4.2",
-            Scenario::SourceBond => "source bond",
-        };
-        writeln!(s, "- [{table}] {}", c.description)?;
-    }
-    for k in &r.not_conditioned {
+    )?;
+    for p in r.partitions.iter().take(SUMMARY_ROWS) {
+        let first: Vec<&str> = p.elements.iter().take(4).map(String::as_str).collect();
+        let more = if p.elements.len() > 4 { ", ..." } else { "" };
         writeln!(
             s,
-            "- kept {} (RA {} at {}): {}",
-            k.bond,
-            fmt_ra(k.ra),
-            k.junction,
-            k.reason
-        )?;
-    }
-    if !r.removed_elements.is_empty() {
-        writeln!(s, "removed elements: {}", r.removed_elements.join(", "))?;
-    }
-
-    writeln!(s, "\n== Partitions ==")?;
-    for p in &r.partitions {
-        let subs: Vec<String> = p.subgraphs.iter().map(|i| format!("S{i}")).collect();
-        writeln!(
-            s,
-            "P{} [{}] ({}): {}",
+            "  P{} {}: {} element(s) ({}{more})",
             p.id,
             p.role.label(),
-            subs.join(", "),
-            p.elements.join(", ")
+            p.elements.len(),
+            first.join(", ")
         )?;
-        if !p.new_sources.is_empty() {
-            writeln!(s, "    new sources: {}", p.new_sources.join(", "))?;
-        }
-        for sig in &p.outgoing {
-            writeln!(
-                s,
-                "    -> P{}: {} to {}",
-                sig.to_partition, sig.carries, sig.to_element
-            )?;
-        }
-        for sig in &p.incoming {
-            let from = sig
-                .from_partition
-                .map_or_else(|| "outside".to_string(), |f| format!("P{f}"));
-            writeln!(s, "    <- {from}: {} to {}", sig.carries, sig.to_element)?;
-        }
-        if !p.merge_signals.is_empty() {
-            let cycle: Vec<String> = p.merge_signals.iter().map(merge_step).collect();
-            writeln!(
-                s,
-                "    one partition because signals run both ways: {}",
-                cycle.join("; ")
-            )?;
-        }
     }
-
-    writeln!(s, "\n== Removable together ==")?;
-    if r.removable_sets.is_empty() {
-        writeln!(s, "none: no partition is both driving and driven")?;
+    if r.partitions.len() > SUMMARY_ROWS {
+        writeln!(
+            s,
+            "  ... {} more (--section partitions)",
+            r.partitions.len() - SUMMARY_ROWS
+        )?;
     }
-    for set in &r.removable_sets {
-        let ids = |v: &[usize]| -> String {
-            v.iter()
-                .map(|i| format!("P{i}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let verdict = if set.removable {
-            format!(
-                "removable as a whole (driven by {}, drives nothing outside)",
-                ids(&set.driven_by)
-            )
+    writeln!(s, "most active bonds:")?;
+    for b in r.bonds.iter().take(SUMMARY_BONDS) {
+        // Generated bond names already say their ends (`fP->P`); named bonds get them.
+        let ends = if b.name == format!("{}->{}", b.from, b.to) {
+            String::new()
         } else {
-            format!(
-                "not removable as a whole: it also drives {}",
-                ids(&set.drives)
-            )
+            format!(" ({} -> {})", b.from, b.to)
         };
         writeln!(
             s,
-            "P{} with what it alone drives [{}]: {verdict}",
-            set.partition,
-            ids(&set.partitions)
+            "  {:>2}. {}{ends}: {}, {:.2}%",
+            b.rank,
+            b.name,
+            sci(b.activity),
+            100.0 * b.share
         )?;
     }
+    writeln!(
+        s,
+        "power balance residual {} (relative {})",
+        sci(r.power.residual),
+        sci(r.power.relative_residual)
+    )?;
+    if !r.warnings.is_empty() {
+        writeln!(s, "{} warning(s) (--section warnings)", r.warnings.len())?;
+    }
+    Ok(())
+}
 
-    writeln!(s, "\n== Causality of the conditioned model ==")?;
-    let c = &r.causality;
-    if c.issues.is_empty() {
-        writeln!(
-            s,
-            "every storage element stays in integral causality; no conflict, no algebraic loop"
-        )?;
-    } else {
-        writeln!(
-            s,
-            "{}",
-            match (c.integral, c.integral_after_removal) {
-                (true, _) => "integral causality throughout (algebraic loops below)",
-                (false, true) =>
-                    "integral causality in the partitions the split keeps; the removed ones lose it",
-                (false, false) => "the partitions the split keeps lose integral causality",
+/// One line: the group (with the groups it equals or is nested in), its max RA and
+/// where, negligible or not, removable as a whole or not.
+fn group_label(g: &GroupActivity) -> String {
+    let mut name = g.group.clone();
+    if !g.same_as.is_empty() {
+        name = format!("{name} (= {})", g.same_as.join(", "));
+    }
+    if !g.inside.is_empty() {
+        name = format!("{name} (inside {})", g.inside.join(", "));
+    }
+    name
+}
+
+fn group_verdict(g: &GroupActivity) -> String {
+    let name = group_label(g);
+    let verdict = match (g.max_ra, &g.bond, &g.junction, g.below_threshold) {
+        (Some(ra), Some(b), Some(j), Some(below)) => format!(
+            "max RA {} on {b} at {j}: {}",
+            fmt_ra(ra),
+            if below {
+                "negligible"
+            } else {
+                "not negligible"
             }
+        ),
+        _ if g.members == 0 => "empty in this variant of the model".to_string(),
+        _ => "not measured (no boundary bond ends on an outside junction)".to_string(),
+    };
+    let removable = match g.removable {
+        Some(true) => "; removable as a whole",
+        Some(false) => "; not removable as a whole",
+        None => "",
+    };
+    format!("{name}: {verdict}{removable}")
+}
+
+fn write_report(
+    r: &ActivityReport,
+    want: &dyn Fn(Section) -> bool,
+    s: &mut String,
+) -> std::fmt::Result {
+    if want(Section::Bonds) {
+        writeln!(s, "\n== Bonds ranked by activity ==")?;
+        let w = r
+            .bonds
+            .iter()
+            .map(|b| b.name.len())
+            .max()
+            .unwrap_or(4)
+            .max(4);
+        let we = r
+            .bonds
+            .iter()
+            .map(|b| b.from.len() + b.to.len() + 4)
+            .max()
+            .unwrap_or(4)
+            .max(4);
+        writeln!(
+            s,
+            "{:>4}  {:<w$}  {:<we$}  {:>11}  {:>7}  {:>11}",
+            "rank", "bond", "ends", "activity", "share", "work"
         )?;
-    }
-    for i in &c.issues {
-        let place = match (i.partition, i.removed_by_split) {
-            (Some(p), true) => format!(" [P{p}, removed by the split]"),
-            (Some(p), false) => format!(" [P{p}, kept]"),
-            (None, _) => String::new(),
-        };
-        writeln!(s, "- {}{place}", i.description)?;
+        for b in &r.bonds {
+            writeln!(
+                s,
+                "{:>4}  {:<w$}  {:<we$}  {:>11}  {:>6.2}%  {:>11}",
+                b.rank,
+                b.name,
+                format!("{} -> {}", b.from, b.to),
+                sci(b.activity),
+                100.0 * b.share,
+                sci(b.work)
+            )?;
+        }
     }
 
-    writeln!(s, "\n== Groups ==")?;
-    if r.groups.is_empty() {
-        writeln!(s, "none")?;
-    }
-    for g in &r.groups {
-        match (g.max_ra, &g.bond, &g.junction, g.below_threshold) {
-            (Some(ra), Some(b), Some(j), Some(below)) => writeln!(
+    if want(Section::Junctions) {
+        writeln!(s, "\n== Relative activity at junctions ==")?;
+        for j in &r.junctions {
+            writeln!(
                 s,
-                "{}: max RA {} on {} at {}: {}",
-                g.group,
-                fmt_ra(ra),
-                b,
-                j,
-                if below {
-                    "below the threshold, negligible (rigid model valid)"
-                } else {
-                    "at or above the threshold, not negligible"
-                }
-            )?,
-            _ if g.members == 0 => writeln!(
-                s,
-                "{}: empty (this variant of the model has no elements in it)",
-                g.group
-            )?,
-            _ => writeln!(
-                s,
-                "{}: no boundary bond ends on an outside junction",
-                g.group
-            )?,
-        }
-        if !g.unmeasured.is_empty() {
-            writeln!(s, "    unmeasured: {}", g.unmeasured.join(", "))?;
-        }
-        let parts: Vec<String> = g.partitions.iter().map(|p| format!("P{p}")).collect();
-        match g.removable {
-            Some(true) => {
+                "{}-junction {} (A_max {}){}",
+                j.kind.symbol(),
+                j.junction,
+                sci(j.max_activity),
+                if j.idle { ", idle" } else { "" }
+            )?;
+            let w = j.bonds.iter().map(|b| b.bond.len()).max().unwrap_or(0);
+            let wo = j.bonds.iter().map(|b| b.other_end.len()).max().unwrap_or(0);
+            for b in &j.bonds {
                 writeln!(
                     s,
-                    "    removable as a whole: {} driven only from outside, driving nothing outside",
-                    parts.join(", ")
+                    "    {:<w$}  to {:<wo$}  A {}  RA {}{}",
+                    b.bond,
+                    b.other_end,
+                    sci(b.activity),
+                    fmt_ra(b.ra),
+                    if b.inactive { "  inactive" } else { "" }
                 )?;
-                if !g.removed_with.is_empty() {
-                    writeln!(s, "    removed with it: {}", g.removed_with.join(", "))?;
-                }
             }
-            Some(false) if !g.drives.is_empty() => writeln!(
-                s,
-                "    not removable as a whole: {} also drive {}",
-                parts.join(", "),
-                g.drives
-                    .iter()
-                    .map(|p| format!("P{p}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )?,
-            Some(false) => writeln!(
-                s,
-                "    not removable as a whole: {} driven by no other partition",
-                parts.join(", ")
-            )?,
-            None => {}
         }
     }
 
-    let p = &r.power;
-    writeln!(s, "\n== Power balance ==")?;
-    for src in &p.sources {
-        writeln!(
-            s,
-            "source  {:<3} {:<24} work {}",
-            src.kind.keyword(),
-            src.element,
-            sci(src.work)
-        )?;
+    if want(Section::Conditioned) {
+        writeln!(s, "\n== Conditioned bonds ==")?;
+        if r.conditioned.is_empty() && r.not_conditioned.is_empty() {
+            writeln!(s, "none: no bond is inactive at the threshold")?;
+        }
+        for c in &r.conditioned {
+            let table = match c.scenario {
+                Scenario::InternalBond => "internal bond, Table 4.1 (i)",
+                Scenario::ExternalElement => "external element, Table 4.1 (ii)/(iii)",
+                Scenario::TwoPort => "2-port, Table 4.2",
+                Scenario::SourceBond => "source bond",
+            };
+            writeln!(s, "- [{table}] {}", c.description)?;
+        }
+        for k in &r.not_conditioned {
+            writeln!(
+                s,
+                "- kept {} (RA {} at {}): {}",
+                k.bond,
+                fmt_ra(k.ra),
+                k.junction,
+                k.reason
+            )?;
+        }
+        if !r.removed_elements.is_empty() {
+            writeln!(s, "removed elements: {}", r.removed_elements.join(", "))?;
+        }
     }
-    for st in &p.storage {
-        writeln!(
-            s,
-            "storage {:<3} {:<24} work in {}  closed-form change {}  error {}",
-            st.kind.keyword(),
-            st.element,
-            sci(st.work_in),
-            opt(st.closed_form_change),
-            opt(st.integration_error)
-        )?;
-    }
-    for d in &p.dissipators {
-        writeln!(
-            s,
-            "R           {:<24} dissipated {}",
-            d.element,
-            sci(d.work)
-        )?;
-    }
-    writeln!(s, "sources work          {}", sci(p.source_work))?;
-    writeln!(s, "stored energy change  {}", sci(p.stored_change))?;
-    writeln!(s, "dissipated            {}", sci(p.dissipated))?;
-    writeln!(
-        s,
-        "residual (work)       {}  (relative {})",
-        sci(p.residual),
-        sci(p.relative_residual)
-    )?;
-    writeln!(
-        s,
-        "residual (closed form storage) {}",
-        sci(p.residual_closed_form)
-    )?;
 
-    if !r.warnings.is_empty() {
+    if want(Section::Partitions) {
+        writeln!(s, "\n== Partitions ==")?;
+        for p in &r.partitions {
+            let subs: Vec<String> = p.subgraphs.iter().map(|i| format!("S{i}")).collect();
+            writeln!(
+                s,
+                "P{} [{}] ({}): {}",
+                p.id,
+                p.role.label(),
+                subs.join(", "),
+                p.elements.join(", ")
+            )?;
+            if !p.new_sources.is_empty() {
+                writeln!(s, "    new sources: {}", p.new_sources.join(", "))?;
+            }
+            for sig in &p.outgoing {
+                writeln!(
+                    s,
+                    "    -> P{}: {} to {}",
+                    sig.to_partition, sig.carries, sig.to_element
+                )?;
+            }
+            for sig in &p.incoming {
+                let from = sig
+                    .from_partition
+                    .map_or_else(|| "outside".to_string(), |f| format!("P{f}"));
+                writeln!(s, "    <- {from}: {} to {}", sig.carries, sig.to_element)?;
+            }
+            if !p.merge_signals.is_empty() {
+                let cycle: Vec<String> = p.merge_signals.iter().map(merge_step).collect();
+                writeln!(
+                    s,
+                    "    one partition because signals run both ways: {}",
+                    cycle.join("; ")
+                )?;
+            }
+        }
+    }
+
+    if want(Section::Removable) {
+        writeln!(s, "\n== Removable together ==")?;
+        if r.removable_sets.is_empty() {
+            writeln!(s, "none: no partition is both driving and driven")?;
+        }
+        for set in &r.removable_sets {
+            let ids = |v: &[usize]| -> String {
+                v.iter()
+                    .map(|i| format!("P{i}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let verdict = if set.removable {
+                format!(
+                    "removable as a whole (driven by {}, drives nothing outside)",
+                    ids(&set.driven_by)
+                )
+            } else {
+                format!(
+                    "not removable as a whole: it also drives {}",
+                    ids(&set.drives)
+                )
+            };
+            writeln!(
+                s,
+                "P{} with what it alone drives [{}]: {verdict}",
+                set.partition,
+                ids(&set.partitions)
+            )?;
+        }
+    }
+
+    if want(Section::Causality) {
+        writeln!(s, "\n== Causality of the conditioned model ==")?;
+        let c = &r.causality;
+        if c.issues.is_empty() {
+            writeln!(
+                s,
+                "every storage element stays in integral causality; no conflict, no algebraic loop"
+            )?;
+        } else {
+            writeln!(
+                s,
+                "{}",
+                match (c.integral, c.integral_after_removal) {
+                    (true, _) => "integral causality throughout (algebraic loops below)",
+                    (false, true) =>
+                        "integral causality in the partitions the split keeps; the removed ones lose it",
+                    (false, false) => "the partitions the split keeps lose integral causality",
+                }
+            )?;
+        }
+        for i in &c.issues {
+            let place = match (i.partition, i.removed_by_split) {
+                (Some(p), true) => format!(" [P{p}, removed by the split]"),
+                (Some(p), false) => format!(" [P{p}, kept]"),
+                (None, _) => String::new(),
+            };
+            writeln!(s, "- {}{place}", i.description)?;
+        }
+    }
+
+    if want(Section::Groups) {
+        writeln!(s, "\n== Groups ==")?;
+        if r.groups.is_empty() {
+            writeln!(s, "none")?;
+        }
+        for (i, g) in r.groups.iter().enumerate() {
+            if r.groups[..i]
+                .iter()
+                .any(|earlier| g.same_as.contains(&earlier.group))
+            {
+                continue;
+            }
+            let label = group_label(g);
+            match (g.max_ra, &g.bond, &g.junction, g.below_threshold) {
+                (Some(ra), Some(b), Some(j), Some(below)) => writeln!(
+                    s,
+                    "{}: max RA {} on {} at {}: {}",
+                    label,
+                    fmt_ra(ra),
+                    b,
+                    j,
+                    if below {
+                        "below the threshold, negligible (rigid model valid)"
+                    } else {
+                        "at or above the threshold, not negligible"
+                    }
+                )?,
+                _ if g.members == 0 => writeln!(
+                    s,
+                    "{}: empty (this variant of the model has no elements in it)",
+                    g.group
+                )?,
+                _ => writeln!(
+                    s,
+                    "{}: no boundary bond ends on an outside junction",
+                    g.group
+                )?,
+            }
+            if !g.unmeasured.is_empty() {
+                writeln!(s, "    unmeasured: {}", g.unmeasured.join(", "))?;
+            }
+            let parts: Vec<String> = g.partitions.iter().map(|p| format!("P{p}")).collect();
+            match g.removable {
+                Some(true) => {
+                    writeln!(
+                        s,
+                        "    removable as a whole: {} driven only from outside, driving nothing outside",
+                        parts.join(", ")
+                    )?;
+                    if !g.removed_with.is_empty() {
+                        writeln!(s, "    removed with it: {}", g.removed_with.join(", "))?;
+                    }
+                }
+                Some(false) if !g.drives.is_empty() => writeln!(
+                    s,
+                    "    not removable as a whole: {} also drive {}",
+                    parts.join(", "),
+                    g.drives
+                        .iter()
+                        .map(|p| format!("P{p}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )?,
+                Some(false) => writeln!(
+                    s,
+                    "    not removable as a whole: {} driven by no other partition",
+                    parts.join(", ")
+                )?,
+                None => {}
+            }
+        }
+    }
+
+    if want(Section::Power) {
+        let p = &r.power;
+        writeln!(s, "\n== Power balance ==")?;
+        for src in &p.sources {
+            writeln!(
+                s,
+                "source  {:<3} {:<24} work {}",
+                src.kind.keyword(),
+                src.element,
+                sci(src.work)
+            )?;
+        }
+        for st in &p.storage {
+            writeln!(
+                s,
+                "storage {:<3} {:<24} work in {}  closed-form change {}  error {}",
+                st.kind.keyword(),
+                st.element,
+                sci(st.work_in),
+                opt(st.closed_form_change),
+                opt(st.integration_error)
+            )?;
+        }
+        for d in &p.dissipators {
+            writeln!(
+                s,
+                "R           {:<24} dissipated {}",
+                d.element,
+                sci(d.work)
+            )?;
+        }
+        writeln!(s, "sources work          {}", sci(p.source_work))?;
+        writeln!(s, "stored energy change  {}", sci(p.stored_change))?;
+        writeln!(s, "dissipated            {}", sci(p.dissipated))?;
+        writeln!(
+            s,
+            "residual (work)       {}  (relative {})",
+            sci(p.residual),
+            sci(p.relative_residual)
+        )?;
+        writeln!(
+            s,
+            "residual (closed form storage) {}",
+            sci(p.residual_closed_form)
+        )?;
+    }
+
+    if want(Section::Warnings) && !r.warnings.is_empty() {
         writeln!(s, "\n== Warnings ==")?;
         for w in &r.warnings {
             writeln!(s, "- {w}")?;

@@ -403,6 +403,13 @@ pub struct GroupActivity {
     pub removable: Option<bool>,
     /// Elements outside the group that would go with it (in those partitions).
     pub removed_with: Vec<String>,
+    /// Other groups with exactly the same elements (`flexible = [frame.flexible]`):
+    /// the same numbers, so the text report shows them once.
+    #[serde(default)]
+    pub same_as: Vec<String>,
+    /// Groups that hold all of its elements and more (the groups it is nested in).
+    #[serde(default)]
+    pub inside: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
