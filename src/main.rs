@@ -35,6 +35,8 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// Residual sums of the outputs of two models run on the same inputs.
     Compare(cmd::compare::Args),
+    /// Write the proper model of one operating point as a new .bg file.
+    Reduce(cmd::reduce::Args),
     /// Modes of a model linearised about an operating point.
     Linearize(cmd::linearize::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cmd::sweep::run(args),
         Command::Beam(args) => cmd::beam::run(args),
         Command::Compare(args) => cmd::compare::run(args),
+        Command::Reduce(args) => cmd::reduce::run(args),
         Command::Linearize(args) => cmd::linearize::run(args),
         Command::Design(args) => cmd::design::run(args),
         Command::Fit(args) => cmd::fit::run(args),

@@ -23,5 +23,6 @@ pub mod equations;
 pub mod expr;
 pub mod interpret;
 pub mod parse;
+pub mod reduce;
 
 pub use diagnostic::render_diagnostics;

@@ -1,0 +1,297 @@
+//! `bgc reduce FILE [--const N=V] [--set N=V] [--threshold X] -o REDUCED.bg`: writes
+//! the proper model of one operating point as a new `.bg` file.
+//!
+//! The analysis is the one `bgc activity --interpret` prints (same run options, same
+//! threshold). Its result is joined to the elaborated graph by names:
+//! - every conditioned bond is replaced as Tables 4.1-4.2 say: removed when inactive
+//!   at both ends, else a modulated source (MSe carrying the junction's effort, MSf
+//!   its flow, through the absorbed 2-ports) on the far side;
+//! - every driven partition, and every removable set of driving-and-driven
+//!   partitions, is removed with its elements; an element left without bonds goes
+//!   too; signals and outputs reading removed parts and groups losing all their
+//!   elements are dropped, each named in the header;
+//! - the model is written flattened (`bgc_lang::reduce::emit`): consts folded,
+//!   hierarchical names escaped as identifiers (`front.tyre` -> `front__tyre`),
+//!   top-level names and every parameter default kept; `--set` values become the
+//!   defaults of the parameters they set.
+//!
+//! It never writes a model that cannot be simulated: when the conditioned model keeps
+//! a causality issue after removal, nothing is written and the issues are listed; the
+//! written file is compiled again (parse, elaboration, causality, equations) and
+//! deleted with the diagnostics if that fails.
+//!
+//! Validation (skipped with `--no-validate`): both models are run on the same inputs
+//! by `bgc compare` (residual sums of every common output), and the state counts and
+//! the run times of one interpreted run of each are printed.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use bgc_lang::driver::{front_end, Until};
+use bgc_lang::interpret::Interpreter;
+use bgc_lang::reduce::{apply, emit, Edit, NewSource};
+use bgc_runtime::activity::{analyze, ActivityReport, AnalysisOptions, Replacement, Role};
+use bgc_runtime::cli::{parse_overrides, solve_options, with_model_defaults, ActivityArgs};
+use bgc_runtime::solve::simulate;
+use bgc_runtime::Model;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The `.bg` model file.
+    pub file: PathBuf,
+    /// Override a compile-time `const`, e.g. `--const n_flex=2` (repeatable).
+    #[arg(long = "const", value_name = "NAME=VALUE")]
+    pub consts: Vec<String>,
+    /// Do not run the full and the reduced model against each other.
+    #[arg(long)]
+    pub no_validate: bool,
+    /// The run and the analysis; `-o` names the reduced model's file (required).
+    #[command(flatten)]
+    pub activity: ActivityArgs,
+}
+
+/// The edit the activity analysis asks for: conditioned bonds replaced, driven
+/// partitions and removable sets removed.
+pub fn plan(report: &ActivityReport) -> (Edit, Vec<String>) {
+    let mut edit = Edit::default();
+    let mut why = Vec::new();
+    for c in &report.conditioned {
+        let ras: Vec<String> = c
+            .ends
+            .iter()
+            .map(|e| format!("RA {:.4} at {}", e.ra, e.junction))
+            .collect();
+        why.push(format!("conditioned {}: {}", c.bonds.join(", "), ras.join(", ")));
+        why.push(format!("  {}", c.description));
+        match &c.replacement {
+            Replacement::Removed { elements } => {
+                edit.remove_bonds.extend(c.bonds.iter().cloned());
+                edit.remove_elements.extend(elements.iter().cloned());
+            }
+            Replacement::ModulatedSource {
+                source,
+                modulating_junction,
+                absorbed,
+                attached_to,
+                bond,
+                ..
+            } => {
+                edit.remove_bonds
+                    .extend(c.bonds.iter().filter(|b| *b != bond).cloned());
+                edit.remove_elements.extend(absorbed.iter().cloned());
+                edit.new_sources.push(NewSource {
+                    effort: matches!(source, bgc_runtime::activity::SourceKind::MSe),
+                    attached_to: attached_to.clone(),
+                    bond: bond.clone(),
+                    junction: modulating_junction.clone(),
+                    chain_bonds: c.bonds.clone(),
+                    absorbed: absorbed.clone(),
+                });
+            }
+        }
+    }
+    for p in &report.partitions {
+        if p.role == Role::Driven {
+            why.push(format!(
+                "removed partition {} (driven by {:?}): {}",
+                p.id,
+                p.driven_by,
+                p.elements.join(", ")
+            ));
+            edit.remove_elements.extend(p.elements.iter().cloned());
+        }
+    }
+    for s in report.removable_sets.iter().filter(|s| s.removable) {
+        why.push(format!(
+            "removed set of partitions {:?} (driven by {:?}, drives nothing else): {}",
+            s.partitions,
+            s.driven_by,
+            s.elements.join(", ")
+        ));
+        edit.remove_elements.extend(s.elements.iter().cloned());
+    }
+    (edit, why)
+}
+
+fn fail(message: &str, code: u8) -> ExitCode {
+    for line in message.lines() {
+        eprintln!("error: {line}");
+    }
+    ExitCode::from(code)
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let Some(out_path) = args.activity.sim.output.clone() else {
+        return fail("bgc reduce needs -o REDUCED.bg, the file to write", 2);
+    };
+    let consts = match super::build::parse_consts(&args.consts) {
+        Ok(c) => c,
+        Err(e) => return fail(&e, 2),
+    };
+    let fe = front_end(&args.file, &consts, Until::System);
+    eprint!("{}", fe.rendered());
+    let (Some(graph), Some(system)) = (fe.graph, fe.system) else {
+        return super::failed(&args.file, &fe.diagnostics);
+    };
+    let full = Interpreter::new(system);
+    let info = full.info();
+    let overrides = match parse_overrides(info, &args.activity.sim.set) {
+        Ok(o) => o,
+        Err(e) => return fail(&e, 2),
+    };
+    if !(args.activity.threshold.is_finite() && args.activity.threshold >= 0.0) {
+        return fail("--threshold must be a number >= 0", 2);
+    }
+    let k = full.prepare(&overrides);
+    let sim_args = with_model_defaults(&args.activity.sim, info, &k);
+    let t_end = sim_args
+        .t_end
+        .unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
+    let window = (
+        args.activity.from.unwrap_or(0.0),
+        args.activity.to.unwrap_or(t_end),
+    );
+    let started = Instant::now();
+    let sim = match simulate(&full, &k, &solve_options(&sim_args, Some(window))) {
+        Ok(s) => s,
+        Err(e) => return fail(&format!("the full model's run failed: {e}"), 1),
+    };
+    let full_time = started.elapsed();
+    let report = analyze(
+        info,
+        &sim.measurement,
+        &AnalysisOptions {
+            threshold: args.activity.threshold,
+        },
+    );
+    if !report.causality.integral_after_removal {
+        let issues: Vec<String> = report
+            .causality
+            .issues
+            .iter()
+            .filter(|i| !i.removed_by_split)
+            .map(|i| format!("  {}", i.description))
+            .collect();
+        return fail(
+            &format!(
+                "the conditioned model would not be simulable; nothing written:\n{}",
+                issues.join("\n")
+            ),
+            1,
+        );
+    }
+    let (edit, mut header) = plan(&report);
+    // `--set` values become defaults: the reduced model is the one at this point.
+    let mut graph = graph;
+    for (p, o) in overrides.iter().enumerate() {
+        if let (Some(v), Some(param)) = (o, info.parameters.get(p)) {
+            if let Some(gp) = graph.params.iter_mut().find(|gp| gp.name == param.name) {
+                gp.default = bgc_lang::expr::Expr::num(*v);
+                header.push(format!("parameter {} set to {v}", param.name));
+            }
+        }
+    }
+    let applied = match apply(&graph, &edit) {
+        Ok(a) => a,
+        Err(e) => return fail(&format!("cannot reduce {}: {e}", args.file.display()), 1),
+    };
+    let mut lines = vec![
+        format!(
+            "Reduced from {} by bgc reduce (threshold {}, window [{}, {}]).",
+            args.file.display(),
+            report.threshold,
+            report.t_from,
+            report.t_to
+        ),
+        "Flattened: submodels, loops, imports and beams expanded; hierarchical names \
+         written with `.` as `__` and `[i]` as `_i`."
+            .to_string(),
+    ];
+    if header.is_empty() {
+        lines.push("Nothing was inactive: the model is unchanged.".into());
+    }
+    lines.extend(header);
+    lines.extend(applied.notes.iter().cloned());
+    let text = emit(&applied.graph, &lines);
+    if let Err(e) = std::fs::write(&out_path, &text) {
+        return fail(&format!("cannot write {}: {e}", out_path.display()), 1);
+    }
+    let check = front_end(&out_path, &[], Until::System);
+    let Some(reduced_system) = check.system else {
+        let _ = std::fs::remove_file(&out_path);
+        return fail(
+            &format!(
+                "the reduced model does not compile (not written):\n{}",
+                check.rendered()
+            ),
+            1,
+        );
+    };
+    let reduced = Interpreter::new(reduced_system);
+    eprintln!(
+        "wrote {}: elements {} -> {}, bonds {} -> {}, states {} -> {}",
+        out_path.display(),
+        graph.elements.len(),
+        applied.graph.elements.len(),
+        graph.bonds.len(),
+        applied.graph.bonds.len(),
+        info.states.len(),
+        reduced.info().states.len()
+    );
+    if args.no_validate {
+        return ExitCode::SUCCESS;
+    }
+    validate(&args, &out_path, &reduced, full_time)
+}
+
+fn validate(
+    args: &Args,
+    out_path: &Path,
+    reduced: &Interpreter,
+    full_time: std::time::Duration,
+) -> ExitCode {
+    let kb = reduced.prepare(&vec![None; reduced.info().parameters.len()]);
+    let sim_b = with_model_defaults(&args.activity.sim, reduced.info(), &kb);
+    let mut sim_b = sim_b;
+    sim_b.set.clear();
+    let started = Instant::now();
+    if let Err(e) = simulate(reduced, &kb, &solve_options(&sim_b, None)) {
+        return fail(&format!("the reduced model's run failed: {e}"), 1);
+    }
+    let reduced_time = started.elapsed();
+    eprintln!(
+        "one run: full {:.3} s, reduced {:.3} s (speed-up {:.2})",
+        full_time.as_secs_f64(),
+        reduced_time.as_secs_f64(),
+        full_time.as_secs_f64() / reduced_time.as_secs_f64().max(1e-9)
+    );
+    // The reduced model has the `--set` values as defaults; only top-level names are
+    // the same in both files, so the comparison passes them to both.
+    let sim = &args.activity.sim;
+    super::compare::run(super::compare::Args {
+        file_a: args.file.clone(),
+        file_b: out_path.to_path_buf(),
+        const_a: args.consts.clone(),
+        const_b: vec![],
+        set: sim
+            .set
+            .iter()
+            .filter(|s| !s.split('=').next().unwrap_or("").contains(['.', '[']))
+            .cloned()
+            .collect(),
+        outputs: vec![],
+        json: false,
+        csv: None,
+        run: super::compare::RunArgs {
+            t_end: sim.t_end,
+            method: sim.method,
+            rtol: sim.rtol,
+            atol: sim.atol,
+            dt: sim.dt,
+            max_steps: sim.max_steps,
+            max_step: sim.max_step,
+            init: sim.init,
+        },
+    })
+}
