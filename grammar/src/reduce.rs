@@ -176,10 +176,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
     };
     for _ in 0..2 {
         for (i, it) in g.integrators.iter().enumerate() {
-            if refs(&it.rate)
-                .iter()
-                .any(|q| gone(q, &sig_gone, &int_gone))
-            {
+            if refs(&it.rate).iter().any(|q| gone(q, &sig_gone, &int_gone)) {
                 int_gone[i] = true;
             }
         }
@@ -383,8 +380,8 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
 }
 
 const RESERVED: [&str; 17] = [
-    "import", "const", "submodel", "model", "param", "input", "table", "signal", "output",
-    "init", "group", "for", "in", "beam", "point", "at", "t",
+    "import", "const", "submodel", "model", "param", "input", "table", "signal", "output", "init",
+    "group", "for", "in", "beam", "point", "at", "t",
 ];
 
 fn is_identifier(s: &str) -> bool {
@@ -493,7 +490,11 @@ fn quantity(g: &Graph, n: &Names, own: Option<&Element>, q: &Quantity) -> String
         Quantity::Effort(b) => bond_var(*b, true),
         Quantity::Flow(b) => bond_var(*b, false),
         Quantity::State(e) => {
-            let s = if g.elements[*e].kind == ElementKind::I { "p" } else { "q" };
+            let s = if g.elements[*e].kind == ElementKind::I {
+                "p"
+            } else {
+                "q"
+            };
             format!("{}.{s}", n.elements[*e])
         }
         Quantity::Integral(i) => {
@@ -618,12 +619,11 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
         );
     }
     for (i, t) in g.tables.iter().enumerate() {
-        let pts: Vec<String> = t
-            .xs
-            .iter()
-            .zip(&t.ys)
-            .map(|(x, y)| format!("({}, {})", num(*x), num(*y)))
-            .collect();
+        let pts: Vec<String> =
+            t.xs.iter()
+                .zip(&t.ys)
+                .map(|(x, y)| format!("({}, {})", num(*x), num(*y)))
+                .collect();
         let _ = writeln!(body, "    table {} = [{}];", n.tables[i], pts.join(", "));
     }
     for (i, el) in g.elements.iter().enumerate() {
@@ -669,8 +669,17 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
         );
     }
     for gr in &g.groups {
-        let members: Vec<&str> = gr.elements.iter().map(|&e| n.elements[e].as_str()).collect();
-        let _ = writeln!(body, "    group {} = [{}];", escape(&gr.name), members.join(", "));
+        let members: Vec<&str> = gr
+            .elements
+            .iter()
+            .map(|&e| n.elements[e].as_str())
+            .collect();
+        let _ = writeln!(
+            body,
+            "    group {} = [{}];",
+            escape(&gr.name),
+            members.join(", ")
+        );
     }
     let needed = n.needed.borrow().clone();
     let end = |b: usize, e: usize| -> String {

@@ -24,6 +24,7 @@
 //! by `bgc compare` (residual sums of every common output), and the state counts and
 //! the run times of one interpreted run of each are printed.
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -53,16 +54,51 @@ pub struct Args {
 
 /// The edit the activity analysis asks for: conditioned bonds replaced, driven
 /// partitions and removable sets removed.
-pub fn plan(report: &ActivityReport) -> (Edit, Vec<String>) {
+pub fn plan(report: &ActivityReport, keep: &BTreeSet<usize>) -> (Edit, Vec<String>) {
     let mut edit = Edit::default();
     let mut why = Vec::new();
-    for c in &report.conditioned {
+    // Elements a kept chain joins: their partitions stay.
+    let mut held: BTreeSet<&str> = BTreeSet::new();
+    for (i, c) in report.conditioned.iter().enumerate() {
+        if !keep.contains(&i) {
+            continue;
+        }
+        why.push(format!(
+            "kept {} although inactive ({}): conditioning it would leave a storage element \
+             in derivative causality",
+            c.bonds.join(", "),
+            c.ends
+                .iter()
+                .map(|e| format!("RA {:.4} at {}", e.ra, e.junction))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        for r in &report.bonds {
+            if c.bonds.contains(&r.name) {
+                held.insert(&r.from);
+                held.insert(&r.to);
+            }
+        }
+        let (Replacement::Removed { elements }
+        | Replacement::ModulatedSource {
+            absorbed: elements, ..
+        }) = &c.replacement;
+        held.extend(elements.iter().map(String::as_str));
+    }
+    for (i, c) in report.conditioned.iter().enumerate() {
+        if keep.contains(&i) {
+            continue;
+        }
         let ras: Vec<String> = c
             .ends
             .iter()
             .map(|e| format!("RA {:.4} at {}", e.ra, e.junction))
             .collect();
-        why.push(format!("conditioned {}: {}", c.bonds.join(", "), ras.join(", ")));
+        why.push(format!(
+            "conditioned {}: {}",
+            c.bonds.join(", "),
+            ras.join(", ")
+        ));
         why.push(format!("  {}", c.description));
         match &c.replacement {
             Replacement::Removed { elements } => {
@@ -92,7 +128,7 @@ pub fn plan(report: &ActivityReport) -> (Edit, Vec<String>) {
         }
     }
     for p in &report.partitions {
-        if p.role == Role::Driven {
+        if p.role == Role::Driven && !p.elements.iter().any(|e| held.contains(e.as_str())) {
             why.push(format!(
                 "removed partition {} (driven by {:?}): {}",
                 p.id,
@@ -102,7 +138,11 @@ pub fn plan(report: &ActivityReport) -> (Edit, Vec<String>) {
             edit.remove_elements.extend(p.elements.iter().cloned());
         }
     }
-    for s in report.removable_sets.iter().filter(|s| s.removable) {
+    for s in report
+        .removable_sets
+        .iter()
+        .filter(|s| s.removable && !s.elements.iter().any(|e| held.contains(e.as_str())))
+    {
         why.push(format!(
             "removed set of partitions {:?} (driven by {:?}, drives nothing else): {}",
             s.partitions,
@@ -119,6 +159,82 @@ fn fail(message: &str, code: u8) -> ExitCode {
         eprintln!("error: {line}");
     }
     ExitCode::from(code)
+}
+
+fn fe_rendered(
+    sources: &bgc_lang::diagnostic::Sources,
+    d: &[bgc_lang::diagnostic::Diagnostic],
+) -> String {
+    bgc_lang::render_diagnostics(sources, d)
+}
+
+fn header_lines(
+    file: &Path,
+    report: &ActivityReport,
+    header: &[String],
+    notes: &[String],
+) -> Vec<String> {
+    let mut lines = vec![
+        format!(
+            "Reduced from {} by bgc reduce (threshold {}, window [{}, {}]).",
+            file.display(),
+            report.threshold,
+            report.t_from,
+            report.t_to
+        ),
+        "Flattened: submodels, loops, imports and beams expanded; hierarchical names \
+         written with `.` as `__` and `[i]` as `_i`."
+            .to_string(),
+    ];
+    if header.is_empty() {
+        lines.push("Nothing was inactive: the model is unchanged.".into());
+    }
+    lines.extend(header.iter().cloned());
+    lines.extend(notes.iter().cloned());
+    lines
+}
+
+/// The conditioned chains with a bond touching an element within `radius` bonds of
+/// one of `elements`.
+fn chains_near(
+    report: &ActivityReport,
+    graph: &bgc_lang::elaborate::Graph,
+    elements: &[String],
+    radius: usize,
+) -> BTreeSet<usize> {
+    if radius == 0 {
+        return BTreeSet::new();
+    }
+    let mut near: BTreeSet<usize> = graph
+        .elements
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| elements.contains(&e.name))
+        .map(|(i, _)| i)
+        .collect();
+    let mut bonds = BTreeSet::new();
+    for _ in 0..radius {
+        for (b, bond) in graph.bonds.iter().enumerate() {
+            if near.contains(&bond.from) || near.contains(&bond.to) {
+                bonds.insert(b);
+            }
+        }
+        for &b in &bonds {
+            near.insert(graph.bonds[b].from);
+            near.insert(graph.bonds[b].to);
+        }
+    }
+    let names: BTreeSet<&str> = bonds
+        .iter()
+        .map(|&b| graph.bonds[b].name.as_str())
+        .collect();
+    report
+        .conditioned
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.bonds.iter().any(|b| names.contains(b.as_str())))
+        .map(|(i, _)| i)
+        .collect()
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -145,9 +261,7 @@ pub fn run(args: Args) -> ExitCode {
     }
     let k = full.prepare(&overrides);
     let sim_args = with_model_defaults(&args.activity.sim, info, &k);
-    let t_end = sim_args
-        .t_end
-        .unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
+    let t_end = sim_args.t_end.unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
     let window = (
         args.activity.from.unwrap_or(0.0),
         args.activity.to.unwrap_or(t_end),
@@ -165,69 +279,82 @@ pub fn run(args: Args) -> ExitCode {
             threshold: args.activity.threshold,
         },
     );
-    if !report.causality.integral_after_removal {
-        let issues: Vec<String> = report
-            .causality
-            .issues
-            .iter()
-            .filter(|i| !i.removed_by_split)
-            .map(|i| format!("  {}", i.description))
-            .collect();
-        return fail(
-            &format!(
-                "the conditioned model would not be simulable; nothing written:\n{}",
-                issues.join("\n")
-            ),
-            1,
-        );
-    }
-    let (edit, mut header) = plan(&report);
+    // The analysis's verdict on the split model; the written model is checked again
+    // by the language's own causality stage below, which has the last word.
+    let causality_issues: Vec<String> = report
+        .causality
+        .issues
+        .iter()
+        .filter(|i| !i.removed_by_split)
+        .map(|i| format!("  {}", i.description))
+        .collect();
     // `--set` values become defaults: the reduced model is the one at this point.
     let mut graph = graph;
     for (p, o) in overrides.iter().enumerate() {
         if let (Some(v), Some(param)) = (o, info.parameters.get(p)) {
             if let Some(gp) = graph.params.iter_mut().find(|gp| gp.name == param.name) {
                 gp.default = bgc_lang::expr::Expr::num(*v);
-                header.push(format!("parameter {} set to {v}", param.name));
             }
         }
     }
-    let applied = match apply(&graph, &edit) {
-        Ok(a) => a,
-        Err(e) => return fail(&format!("cannot reduce {}: {e}", args.file.display()), 1),
-    };
-    let mut lines = vec![
-        format!(
-            "Reduced from {} by bgc reduce (threshold {}, window [{}, {}]).",
-            args.file.display(),
-            report.threshold,
-            report.t_from,
-            report.t_to
-        ),
-        "Flattened: submodels, loops, imports and beams expanded; hierarchical names \
-         written with `.` as `__` and `[i]` as `_i`."
-            .to_string(),
-    ];
-    if header.is_empty() {
-        lines.push("Nothing was inactive: the model is unchanged.".into());
-    }
-    lines.extend(header);
-    lines.extend(applied.notes.iter().cloned());
-    let text = emit(&applied.graph, &lines);
-    if let Err(e) = std::fs::write(&out_path, &text) {
-        return fail(&format!("cannot write {}: {e}", out_path.display()), 1);
-    }
-    let check = front_end(&out_path, &[], Until::System);
-    let Some(reduced_system) = check.system else {
-        let _ = std::fs::remove_file(&out_path);
-        return fail(
-            &format!(
-                "the reduced model does not compile (not written):\n{}",
-                check.rendered()
-            ),
-            1,
+    // Conditioned chains near a storage element the split would put in derivative
+    // causality are kept, widening the neighbourhood until the model compiles.
+    let issue_elements: Vec<String> = report
+        .causality
+        .issues
+        .iter()
+        .filter(|i| !i.removed_by_split)
+        .map(|i| i.element.clone())
+        .collect();
+    let mut radius = 0;
+    let (applied, header, reduced_system, text) = loop {
+        let keep = chains_near(&report, &graph, &issue_elements, radius);
+        let (edit, mut header) = plan(&report, &keep);
+        for (p, o) in overrides.iter().enumerate() {
+            if let (Some(v), Some(param)) = (o, info.parameters.get(p)) {
+                header.push(format!("parameter {} set to {v}", param.name));
+            }
+        }
+        let applied = match apply(&graph, &edit) {
+            Ok(a) => a,
+            Err(e) => return fail(&format!("cannot reduce {}: {e}", args.file.display()), 1),
+        };
+        let text = emit(
+            &applied.graph,
+            &header_lines(&args.file, &report, &header, &applied.notes),
         );
+        if let Err(e) = std::fs::write(&out_path, &text) {
+            return fail(&format!("cannot write {}: {e}", out_path.display()), 1);
+        }
+        let fe = front_end(&out_path, &[], Until::System);
+        let check = fe
+            .system
+            .ok_or_else(|| fe_rendered(&fe.sources, &fe.diagnostics));
+        if check.is_err() {
+            let _ = std::fs::remove_file(&out_path);
+        }
+        match check {
+            Ok(system) => break (applied, header, system, text),
+            Err(rendered) if radius >= 6 || issue_elements.is_empty() => {
+                let analysis = if causality_issues.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "\nthe activity analysis found in the kept partitions:\n{}",
+                        causality_issues.join("\n")
+                    )
+                };
+                return fail(
+                    &format!(
+                        "the reduced model cannot be simulated, nothing written:\n{rendered}{analysis}"
+                    ),
+                    1,
+                );
+            }
+            Err(_) => radius += 1,
+        }
     };
+    let _ = (header, text);
     let reduced = Interpreter::new(reduced_system);
     eprintln!(
         "wrote {}: elements {} -> {}, bonds {} -> {}, states {} -> {}",
