@@ -1,0 +1,135 @@
+//! `bgc reduce`: the written model compiles, loses what the activity analysis says is
+//! inactive, and reducing it again changes nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bgc(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(args)
+        .output()
+        .expect("bgc runs")
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgc-reduce-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The model text without the header comments (which name the input file).
+fn body(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("//"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn reduce(input: &Path, output: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "reduce",
+        input.to_str().unwrap(),
+        "-o",
+        output.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let out = bgc(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "bgc reduce failed:\n{stderr}");
+    stderr
+}
+
+#[test]
+fn weakly_coupled_oscillators_reduce_to_the_driving_one() {
+    let input = root().join("tests/reduce/two_oscillators.bg");
+    let out = tmp("two.bg");
+    let stderr = reduce(&input, &out, &[]);
+    let text = std::fs::read_to_string(&out).unwrap();
+    // The coupling bond is inactive at v1 only: it becomes a flow source feeding
+    // `link`, whose partition (the second oscillator) is driven and removed.
+    assert!(
+        text.contains("conditioned v1->link: RA 0.0050 at v1"),
+        "{text}"
+    );
+    assert!(
+        text.contains("MSf[v1->link] -> link with f = v1.f"),
+        "{text}"
+    );
+    assert!(text.contains(
+        "removed partition 1 (driven by [0]): link, coupling, v2, mass2, spring2, damper2"
+    ));
+    assert!(text.contains("output `x2` dropped"));
+    for gone in ["I mass2", "C coupling", "0 link", "output x2"] {
+        assert!(
+            !text.contains(&format!("    {gone}")),
+            "{gone} kept:\n{text}"
+        );
+    }
+    for kept in [
+        "I mass1 = m1;",
+        "C spring1 = 1 / k1;",
+        "R damper1 = c1;",
+        "output x1 = spring1.q;",
+    ] {
+        assert!(text.contains(kept), "{kept} missing:\n{text}");
+    }
+    assert!(stderr.contains("states 4 -> 2"), "{stderr}");
+    // The validation compared the common output x1: the second oscillator's load on
+    // the first is small but not zero, so the residual sum is positive.
+    let rs_line = stderr
+        .lines()
+        .find(|l| l.starts_with("x1 "))
+        .unwrap_or_else(|| panic!("no x1 row:\n{stderr}"));
+    let rel: f64 = rs_line.split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert!(rel > 0.0 && rel < 0.1, "{rs_line}");
+}
+
+#[test]
+fn reducing_a_reduced_model_changes_nothing() {
+    let input = root().join("tests/reduce/two_oscillators.bg");
+    let once = tmp("once.bg");
+    let twice = tmp("twice.bg");
+    reduce(&input, &once, &["--no-validate"]);
+    reduce(&once, &twice, &["--no-validate"]);
+    assert_eq!(body(&once), body(&twice));
+}
+
+#[test]
+fn bundled_small_models_reduce_to_models_that_compile_and_run() {
+    for m in ["rlc", "msd", "quarter_car"] {
+        let input = root().join(format!("models/{m}.bg"));
+        let out = tmp(&format!("{m}.bg"));
+        // Validation runs both models: the reduced one simulates.
+        let stderr = reduce(&input, &out, &[]);
+        assert!(stderr.contains("one run:"), "{m}: {stderr}");
+        let check = bgc(&["check", out.to_str().unwrap()]);
+        assert!(
+            check.status.success(),
+            "{m}: {}",
+            String::from_utf8_lossy(&check.stderr)
+        );
+    }
+}
+
+#[test]
+fn quarter_car_loses_its_tyre_damper() {
+    let out = tmp("qc.bg");
+    reduce(
+        &root().join("models/quarter_car.bg"),
+        &out,
+        &["--no-validate"],
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("removed partition 1 (driven by [0]): tyre.damper"),
+        "{text}"
+    );
+    assert!(!text.contains("R tyre__damper"), "{text}");
+    assert!(text.contains("tyre__spring"), "{text}");
+}
