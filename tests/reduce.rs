@@ -79,7 +79,7 @@ fn weakly_coupled_oscillators_reduce_to_the_driving_one() {
     ] {
         assert!(text.contains(kept), "{kept} missing:\n{text}");
     }
-    assert!(stderr.contains("states 4 -> 2"), "{stderr}");
+    assert!(stderr.contains("states 5 -> 2"), "{stderr}");
     // The validation compared the common output x1: the second oscillator's load on
     // the first is small but not zero, so the residual sum is positive.
     let rs_line = stderr
