@@ -40,9 +40,14 @@ fn reduce(input: &Path, output: &Path, extra: &[&str]) -> String {
     ];
     args.extend_from_slice(extra);
     let out = bgc(&args);
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "bgc reduce failed:\n{stderr}");
-    stderr
+    // Messages (stderr) then the validation table (stdout).
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(out.status.success(), "bgc reduce failed:\n{text}");
+    text
 }
 
 #[test]
