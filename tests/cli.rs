@@ -677,3 +677,31 @@ fn a_hostile_model_path_adds_nothing_to_the_generated_crate() {
     assert!(!root.join("PWNED").exists());
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A misspelled `--set` is a usage error with a suggestion before any simulator is
+/// built: with an empty target directory and `CARGO=false` a build would fail (exit 1,
+/// as the control run shows), so exit 2 proves none was attempted.
+#[test]
+fn a_misspelled_set_fails_fast_with_a_suggestion_and_no_build() {
+    let target = std::env::temp_dir().join(format!("bgc-set-check-{}", std::process::id()));
+    let run = |set: &str| {
+        Command::new(env!("CARGO_BIN_EXE_bgc"))
+            .args(["simulate", "models/truck.bg", "--set", set, "--t-end", "-1"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("BGC_TARGET_DIR", &target)
+            .env("CARGO", "false")
+            .output()
+            .unwrap()
+    };
+    let out = run("M_FF=1e-3");
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("unknown parameter `M_FF` (did you mean `M_F`?)"),
+        "{err}"
+    );
+    assert!(!target.join("crates").exists(), "nothing generated: {err}");
+    let control = run("M_F=1e-3");
+    assert_eq!(control.status.code(), Some(1), "{}", text(&control.stderr));
+    let _ = std::fs::remove_dir_all(&target);
+}

@@ -15,6 +15,7 @@
 //!   the `--columns` selection, `time` always first), numbers in Rust's shortest
 //!   round-trip form.
 
+use std::ffi::OsString;
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -294,27 +295,60 @@ pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOp
     }
 }
 
-/// Parses `--set NAME=VALUE` arguments into the overrides [`Model::prepare`] takes.
-/// Later settings of the same name win.
+/// One `--set NAME=VALUE`, parsed: the name as written (trimmed) and a finite value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    pub name: String,
+    pub value: f64,
+}
+
+impl Setting {
+    /// The `NAME=VALUE` word that parses back to exactly this setting: `{:?}` prints
+    /// the shortest decimal that round-trips, so the value is forwarded bit for bit.
+    pub fn to_arg(&self) -> String {
+        format!("{}={:?}", self.name, self.value)
+    }
+}
+
+/// The one parser of a `--set` word (bgc and every simulator use it): `NAME=VALUE`
+/// with a finite number, or why not.
+pub fn parse_setting(word: &str) -> Result<Setting, String> {
+    let Some((name, value)) = word.split_once('=') else {
+        return Err(format!("--set {word}: expected NAME=VALUE"));
+    };
+    let (name, value) = (name.trim(), value.trim());
+    match value.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(Setting {
+            name: name.to_string(),
+            value: v,
+        }),
+        _ => Err(format!(
+            "--set {name}={value}: `{value}` is not a finite number"
+        )),
+    }
+}
+
+/// Parses `--set NAME=VALUE` arguments into the overrides [`Model::prepare`] takes,
+/// checking every name against the model's parameters (an unknown one lists the
+/// valid names and suggests the closest). Later settings of the same name win; all
+/// errors are reported together.
 pub fn parse_overrides(info: &ModelInfo, set: &[String]) -> Result<Vec<Option<f64>>, String> {
     let mut overrides = vec![None; info.parameters.len()];
     let mut errors = Vec::new();
-    for s in set {
-        let Some((name, value)) = s.split_once('=') else {
-            errors.push(format!("--set {s}: expected NAME=VALUE"));
-            continue;
+    for word in set {
+        let setting = match parse_setting(word) {
+            Ok(s) => s,
+            Err(e) => {
+                errors.push(e);
+                continue;
+            }
         };
-        let (name, value) = (name.trim(), value.trim());
-        let Some(i) = info.parameter_index(name) else {
-            let names: Vec<&str> = info.parameters.iter().map(|p| p.name.as_str()).collect();
-            errors.push(unknown("parameter", name, &names));
-            continue;
-        };
-        match value.parse::<f64>() {
-            Ok(v) if v.is_finite() => overrides[i] = Some(v),
-            _ => errors.push(format!(
-                "--set {name}={value}: `{value}` is not a finite number"
-            )),
+        match info.parameter_index(&setting.name) {
+            Some(i) => overrides[i] = Some(setting.value),
+            None => {
+                let names: Vec<&str> = info.parameters.iter().map(|p| p.name.as_str()).collect();
+                errors.push(unknown("parameter", &setting.name, &names));
+            }
         }
     }
     if errors.is_empty() {
@@ -322,6 +356,77 @@ pub fn parse_overrides(info: &ModelInfo, set: &[String]) -> Result<Vec<Option<f6
     } else {
         Err(errors.join("\n"))
     }
+}
+
+impl SimulateArgs {
+    /// The command-line words that parse back to these options (`--set` words
+    /// re-printed from their values), so a caller that has parsed them can hand them
+    /// to a simulator without re-reading its own command line.
+    pub fn to_args(&self) -> Vec<OsString> {
+        let mut out: Vec<OsString> = Vec::new();
+        let mut push = |flag: &str, value: String| {
+            out.push(flag.into());
+            out.push(value.into());
+        };
+        for word in &self.set {
+            let word = parse_setting(word).map_or_else(|_| word.clone(), |s| s.to_arg());
+            push("--set", word);
+        }
+        if let Some(t) = self.t_end {
+            push("--t-end", format!("{t:?}"));
+        }
+        push("--method", value_name(&self.method));
+        push("--rtol", format!("{:?}", self.rtol));
+        push("--atol", format!("{:?}", self.atol));
+        if let Some(dt) = self.dt {
+            push("--dt", format!("{dt:?}"));
+        }
+        push("--max-steps", self.max_steps.to_string());
+        if let Some(h) = self.max_step {
+            push("--max-step", format!("{h:?}"));
+        }
+        if let Some(init) = &self.init {
+            push("--init", value_name(init));
+        }
+        if !self.columns.is_empty() {
+            push("--columns", self.columns.join(","));
+        }
+        if self.every_step {
+            out.push("--every-step".into());
+        }
+        if let Some(o) = &self.output {
+            out.push("--output".into());
+            out.push(o.clone().into_os_string());
+        }
+        out
+    }
+}
+
+impl ActivityArgs {
+    /// The command-line words that parse back to these options (see
+    /// [`SimulateArgs::to_args`]).
+    pub fn to_args(&self) -> Vec<OsString> {
+        let mut out = self.sim.to_args();
+        for (flag, value) in [("--from", self.from), ("--to", self.to)] {
+            if let Some(v) = value {
+                out.push(flag.into());
+                out.push(format!("{v:?}").into());
+            }
+        }
+        out.push("--threshold".into());
+        out.push(format!("{:?}", self.threshold).into());
+        if self.json {
+            out.push("--json".into());
+        }
+        out
+    }
+}
+
+/// The command-line spelling of a value-enum variant.
+fn value_name(v: &impl ValueEnum) -> String {
+    v.to_possible_value()
+        .map(|p| p.get_name().to_string())
+        .unwrap_or_default()
 }
 
 /// A CSV column: a state or an output.
@@ -644,6 +749,110 @@ mod tests {
         assert_eq!(args.t_end, Some(-1.0));
         assert_eq!(args.max_step, Some(-2e-3));
         assert_eq!(args.atol, -1e-9);
+    }
+
+    #[test]
+    fn parsed_options_print_back_to_words_that_parse_to_the_same_options() {
+        #[derive(Parser)]
+        struct Words {
+            #[command(flatten)]
+            activity: ActivityArgs,
+        }
+        let parse = |words: Vec<OsString>| {
+            Words::try_parse_from(std::iter::once(OsString::from("x")).chain(words))
+                .map_err(|e| e.to_string())
+                .unwrap()
+                .activity
+        };
+        let words = [
+            "--set",
+            "k=-1",
+            "--set",
+            " c = 1e-3",
+            "--set",
+            "m=0.1",
+            "--set",
+            "x=1e300",
+            "--t-end",
+            "-2.5e-7",
+            "--method",
+            "tr-bdf2",
+            "--rtol",
+            "1e-10",
+            "--max-step",
+            "3e-4",
+            "--init",
+            "equilibrium",
+            "--columns",
+            "a.p,b",
+            "-o",
+            "out.csv",
+            "--from",
+            "0.30000000000000004",
+            "--threshold",
+            "0.1",
+            "--json",
+        ];
+        let first = parse(words.iter().map(OsString::from).collect());
+        let again = parse(first.to_args());
+        // The same options, and every value bit for bit.
+        assert_eq!(
+            again.sim.t_end.map(f64::to_bits),
+            Some((-2.5e-7f64).to_bits())
+        );
+        assert_eq!(
+            again.from.map(f64::to_bits),
+            Some(0.30000000000000004f64.to_bits())
+        );
+        let settings: Vec<Setting> = again
+            .sim
+            .set
+            .iter()
+            .map(|w| parse_setting(w).unwrap())
+            .collect();
+        let values: Vec<u64> = settings.iter().map(|s| s.value.to_bits()).collect();
+        assert_eq!(
+            values,
+            [
+                (-1.0f64).to_bits(),
+                1e-3f64.to_bits(),
+                0.1f64.to_bits(),
+                1e300f64.to_bits()
+            ]
+        );
+        assert_eq!(settings[1].name, "c");
+        assert_eq!(again.sim.set, ["k=-1.0", "c=0.001", "m=0.1", "x=1e300"]);
+        assert_eq!(
+            ActivityArgs {
+                sim: SimulateArgs {
+                    set: first.sim.set.clone(),
+                    ..again.sim.clone()
+                },
+                ..again.clone()
+            },
+            first
+        );
+        // Defaults print too, and parse back the same.
+        let defaults = parse(Vec::new());
+        assert_eq!(parse(defaults.to_args()), defaults);
+    }
+
+    #[test]
+    fn a_setting_is_parsed_or_said_why_not() {
+        assert_eq!(
+            parse_setting("front.k = 2e5").unwrap(),
+            Setting {
+                name: "front.k".into(),
+                value: 2e5
+            }
+        );
+        assert!(parse_setting("k").unwrap_err().contains("NAME=VALUE"));
+        assert!(parse_setting("k=inf")
+            .unwrap_err()
+            .contains("not a finite number"));
+        assert!(parse_setting("k=x")
+            .unwrap_err()
+            .contains("not a finite number"));
     }
 
     #[test]

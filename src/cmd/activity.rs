@@ -28,6 +28,8 @@ pub fn run(args: Args) -> ExitCode {
         args.interpret,
         &args.consts,
         "activity",
+        &args.activity.sim.set,
+        args.activity.to_args(),
         |model| bgc_runtime::cli::run_activity(model, &args.activity),
     )
 }

@@ -136,11 +136,29 @@ pub fn simulator(
     crate_dir: Option<&Path>,
     always: bool,
 ) -> Result<PathBuf, String> {
+    simulator_of(&front_end(file, consts)?, file, crate_dir, always)
+}
+
+/// The model's causal equations (its warnings printed), or its diagnostics.
+fn front_end(
+    file: &Path,
+    consts: &[(String, f64)],
+) -> Result<bgc_lang::equations::ir::System, String> {
     let (system, warnings) = bgc_lang::driver::compile_file_with_warnings(file, consts)?;
     if !warnings.is_empty() {
         eprint!("{warnings}");
     }
-    let code = bgc_codegen::generate(&system);
+    Ok(system)
+}
+
+/// [`simulator`] of a model already through the front end.
+fn simulator_of(
+    system: &bgc_lang::equations::ir::System,
+    file: &Path,
+    crate_dir: Option<&Path>,
+    always: bool,
+) -> Result<PathBuf, String> {
+    let code = bgc_codegen::generate(system);
     let runtime = match std::env::var_os("BGC_RUNTIME_PATH") {
         Some(p) if !p.is_empty() => PathBuf::from(p),
         _ => workspace_dir().join("runtime"),
@@ -373,10 +391,30 @@ fn forward(
     out
 }
 
-/// Builds (or reuses) the simulator of `file` and runs `<binary> <subcommand> ARGS...`
-/// with the forwarded arguments; the exit code is the simulator's.
-pub fn run_compiled(file: &Path, consts: &[(String, f64)], subcommand: &str) -> ExitCode {
-    let bin = match simulator(file, consts, None, false) {
+/// Checks the `--set` names against the model, then builds (or reuses) the simulator
+/// of `file` and runs `<binary> <subcommand> OPTIONS...` with the options bgc parsed
+/// (`options`, printed back by the runtime's `to_args`); the exit code is the
+/// simulator's. A misspelled parameter is a usage error (exit 2) before anything is
+/// built.
+pub fn run_compiled(
+    file: &Path,
+    consts: &[(String, f64)],
+    subcommand: &str,
+    set: &[String],
+    options: Vec<std::ffi::OsString>,
+) -> ExitCode {
+    let system = match front_end(file, consts) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Err(e) = bgc_runtime::cli::parse_overrides(&system.info, set) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    let bin = match simulator_of(&system, file, None, false) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("{e}");
@@ -384,7 +422,7 @@ pub fn run_compiled(file: &Path, consts: &[(String, f64)], subcommand: &str) -> 
         }
     };
     let mut command = Command::new(&bin);
-    command.arg(subcommand).args(forwarded_args(file));
+    command.arg(subcommand).args(options);
     dies_with_parent(&mut command);
     match command.status() {
         Ok(status) => child_exit(&bin, status),

@@ -20,7 +20,8 @@ use std::path::Path;
 use std::process::ExitCode;
 
 /// Runs `subcommand` of a model's simulator: the compiled one (built and cached by
-/// [`build::run_compiled`], the original arguments forwarded), or with `interpret` the
+/// [`build::run_compiled`], after the `--set` names in `set` are checked against the
+/// model; `options` are the parsed options printed back as words), or with `interpret` the
 /// interpreter in-process through `run_interpreted`. `bgc simulate` and `bgc activity`
 /// differ only in the subcommand and the runtime function.
 pub fn run_model(
@@ -28,6 +29,8 @@ pub fn run_model(
     interpret: bool,
     consts: &[String],
     subcommand: &str,
+    set: &[String],
+    options: Vec<std::ffi::OsString>,
     run_interpreted: impl FnOnce(&Interpreter) -> ExitCode,
 ) -> ExitCode {
     let consts = match build::parse_consts(consts) {
@@ -38,7 +41,7 @@ pub fn run_model(
         }
     };
     if !interpret {
-        return build::run_compiled(file, &consts, subcommand);
+        return build::run_compiled(file, &consts, subcommand, set, options);
     }
     match bgc_lang::driver::compile_file_with_warnings(file, &consts) {
         Ok((system, warnings)) => {

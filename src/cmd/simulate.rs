@@ -2,8 +2,9 @@
 //! writes CSV.
 //!
 //! By default the model's compiled simulator runs (built on first use and cached by a
-//! hash of its generated code, see [`super::build`]) with the options forwarded
-//! unchanged; `--interpret` evaluates the equations in-process with the interpreter.
+//! hash of its generated code, see [`super::build`]) with the options as bgc parsed
+//! them (the `--set` names checked against the model before anything is built);
+//! `--interpret` evaluates the equations in-process with the interpreter.
 //! Both take the runtime's [`bgc_runtime::cli::SimulateArgs`], so they accept the same
 //! options and write the same CSV.
 
@@ -30,6 +31,8 @@ pub fn run(args: Args) -> ExitCode {
         args.interpret,
         &args.consts,
         "simulate",
+        &args.sim.set,
+        args.sim.to_args(),
         |model| bgc_runtime::cli::run_simulate(model, &args.sim),
     )
 }

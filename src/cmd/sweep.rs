@@ -66,9 +66,15 @@ pub fn run(args: Args) -> ExitCode {
         let mut sweep = args.sweep.clone();
         sweep.model_file = Some(file.clone());
         sweep.recorded_command = Some(recorded);
-        return super::run_model(&file, true, &args.consts, "sweep", |model| {
-            bgc_runtime::sweep::run_sweep(model, &sweep)
-        });
+        return super::run_model(
+            &file,
+            true,
+            &args.consts,
+            "sweep",
+            &[],
+            Vec::new(),
+            |model| bgc_runtime::sweep::run_sweep(model, &sweep),
+        );
     }
     let consts = match super::build::parse_consts(&args.consts) {
         Ok(c) => c,
