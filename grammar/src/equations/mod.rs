@@ -31,6 +31,7 @@ mod display;
 pub mod ir;
 pub mod linear;
 pub mod samples;
+mod valid;
 
 pub use build::eval_fixed;
 pub use display::{bond_var_label, format_expr};
@@ -57,5 +58,13 @@ pub fn derive_with(graph: &Graph, causality: &Causality) -> (Option<System>, Vec
     if !causality.is_valid() {
         return (None, causality::assign(graph).1);
     }
-    build::build(graph, causality)
+    let (system, diagnostics) = build::build(graph, causality);
+    if let Some(s) = &system {
+        debug_assert_eq!(
+            s.validate(),
+            Ok(()),
+            "the equation builder broke a guarantee of the IR"
+        );
+    }
+    (system, diagnostics)
 }

@@ -405,134 +405,14 @@ pub fn check_power_structure(s: &System, overrides: &[Option<f64>], seed: u64) {
     }
 }
 
-/// Checks the guarantees of the equation IR (`equations/ir.rs`) on a system:
-/// every bond effort and flow and every derivative assigned exactly once in `steps`,
-/// every step reading only what earlier steps assigned (a linear block not reading its
-/// own unknowns in its coefficients), outputs after the steps, parameter defaults
-/// reading only earlier parameters, constants only parameters and earlier constants,
-/// initial states only parameters and constants, and no sub-expression of a step that
-/// depends on parameters alone (those are constants).
+/// Checks the guarantees of the equation IR with the library's validator
+/// ([`System::validate`]), failing with every broken one.
 pub fn check_ir(s: &System) {
-    use bgc_lang::equations::{IrExpr, Leaf, Step};
-    let nv = s.vars.len();
-    let mut assigned = vec![0usize; nv];
-    let reads = |e: &IrExpr, assigned: &[usize], what: &str| {
-        e.for_each_leaf(&mut |l| match *l {
-            Leaf::Var(v) => assert!(
-                assigned[v] > 0,
-                "{what} reads `{}` before it is assigned",
-                s.var_label(v)
-            ),
-            Leaf::Param(i) => assert!(i < s.params.len()),
-            Leaf::Const(i) => assert!(i < s.constants.len()),
-            Leaf::State(i) => assert!(i < s.states.len()),
-            Leaf::Time => {}
-        });
-    };
-    fn fixed_subexpression(e: &IrExpr) -> Option<String> {
-        // A non-leaf expression that reads parameters/constants and nothing else.
-        let mut params = false;
-        let mut other = false;
-        e.for_each_leaf(&mut |l| match l {
-            Leaf::Param(_) | Leaf::Const(_) => params = true,
-            _ => other = true,
-        });
-        let leaf = matches!(e, Expr::Leaf(_) | Expr::Num(_));
-        if params && !other && !leaf {
-            return Some(format!("{e:?}"));
-        }
-        match e {
-            Expr::Num(_) | Expr::Leaf(_) => None,
-            Expr::Neg(a) | Expr::Not(a) | Expr::Table(_, a) => fixed_subexpression(a),
-            Expr::Bin(_, a, b) => fixed_subexpression(a).or_else(|| fixed_subexpression(b)),
-            Expr::Call(_, args) => args.iter().find_map(fixed_subexpression),
-            Expr::If(c, a, b) => fixed_subexpression(c)
-                .or_else(|| fixed_subexpression(a))
-                .or_else(|| fixed_subexpression(b)),
-        }
+    if let Err(errs) = s.validate() {
+        panic!(
+            "{}: broken IR guarantees:\n{}",
+            s.info.name,
+            errs.join("\n")
+        );
     }
-    let run = |steps: &[Step], assigned: &mut Vec<usize>| {
-        for st in steps {
-            match st {
-                Step::Assign { var, expr, origin } => {
-                    reads(expr, assigned, &origin.what);
-                    assert_eq!(
-                        fixed_subexpression(expr),
-                        None,
-                        "{}: not hoisted",
-                        origin.what
-                    );
-                    assigned[*var] += 1;
-                }
-                Step::Linear {
-                    unknowns,
-                    matrix,
-                    rhs,
-                    origin,
-                } => {
-                    assert_eq!(matrix.len(), unknowns.len());
-                    assert_eq!(rhs.len(), unknowns.len());
-                    for row in matrix {
-                        assert_eq!(row.len(), unknowns.len());
-                        for a in row {
-                            reads(a, assigned, &origin.what);
-                            assert_eq!(
-                                fixed_subexpression(a),
-                                None,
-                                "{}: not hoisted",
-                                origin.what
-                            );
-                        }
-                    }
-                    for r in rhs {
-                        reads(r, assigned, &origin.what);
-                        assert_eq!(fixed_subexpression(r), None, "{}: not hoisted", origin.what);
-                    }
-                    for &u in unknowns {
-                        assigned[u] += 1;
-                    }
-                }
-            }
-        }
-    };
-    run(&s.steps, &mut assigned);
-    assert_eq!(s.bonds.len(), s.info.bonds.len());
-    for (b, bv) in s.bonds.iter().enumerate() {
-        assert_eq!(assigned[bv.effort], 1, "effort of bond {b}");
-        assert_eq!(assigned[bv.flow], 1, "flow of bond {b}");
-    }
-    for st in &s.states {
-        assert_eq!(assigned[st.derivative], 1, "{}", st.origin.what);
-    }
-    run(&s.output_steps, &mut assigned);
-    assert!(
-        assigned.iter().all(|&n| n <= 1),
-        "a variable assigned twice"
-    );
-    assert_eq!(s.outputs.len(), s.info.outputs.len());
-    for &o in &s.outputs {
-        assert_eq!(assigned[o], 1);
-    }
-    let only = |e: &IrExpr, max_param: usize, max_const: usize, state_ok: bool| {
-        e.for_each_leaf(&mut |l| match *l {
-            Leaf::Param(i) => assert!(i < max_param),
-            Leaf::Const(i) => assert!(i < max_const),
-            Leaf::State(_) => assert!(state_ok),
-            Leaf::Time | Leaf::Var(_) => panic!("reads time or a variable"),
-        });
-    };
-    for (i, p) in s.params.iter().enumerate() {
-        only(&p.default, i, 0, false);
-    }
-    for (i, c) in s.constants.iter().enumerate() {
-        only(&c.expr, s.params.len(), i, false);
-    }
-    for st in &s.states {
-        only(&st.initial, s.params.len(), s.constants.len(), false);
-        if let Some(e) = &st.energy {
-            only(e, s.params.len(), s.constants.len(), true);
-        }
-    }
-    assert_eq!(s.info.states.len(), s.states.len());
-    assert_eq!(s.info.parameters.len(), s.params.len());
 }
