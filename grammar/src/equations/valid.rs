@@ -45,7 +45,7 @@ impl System {
             states: true,
             dynamic: true,
         };
-        let mut check_steps = |steps: &[Step], assigned: &mut Vec<usize>, errs: &mut Vec<_>| {
+        let check_steps = |steps: &[Step], assigned: &mut Vec<usize>, errs: &mut Vec<_>| {
             for step in steps {
                 match step {
                     Step::Assign { var, expr, origin } => {
