@@ -98,16 +98,7 @@ struct Gen<'a> {
 impl<'a> Gen<'a> {
     fn new(s: &'a System) -> Self {
         let mut names = Names::new();
-        let tables = s
-            .tables
-            .iter()
-            .map(|t| {
-                let base = sanitize(&t.name).to_uppercase();
-                let xs = names.fresh(&format!("TABLE_{base}_X"));
-                let ys = names.fresh(&format!("TABLE_{base}_Y"));
-                (xs, ys)
-            })
-            .collect();
+        let tables = s.tables.iter().map(|t| names.table(&t.name)).collect();
         Gen {
             s,
             steps: s.steps.iter().map(fold_step).collect(),

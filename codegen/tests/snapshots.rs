@@ -27,7 +27,7 @@ fn generated_source_carries_the_header_and_no_top_level_use() {
         // One `let` per causal assignment, named after what it computes.
         for v in &s.vars {
             if s.steps.iter().any(|st| matches!(st, bgc_lang::equations::Step::Assign { var, .. } if s.vars[*var].name == v.name)) {
-                assert!(code.contains(&format!("let {}: T =", v.name)), "{} in {code}", v.name);
+                assert!(code.contains(&format!("let m_{}: T =", v.name)), "{} in {code}", v.name);
             }
         }
     }
@@ -36,12 +36,47 @@ fn generated_source_carries_the_header_and_no_top_level_use() {
 #[test]
 fn identifiers_are_sanitised() {
     assert_eq!(bgc_codegen::sanitize("frame.mode[2].p"), "frame_mode_2_p");
-    assert_eq!(bgc_codegen::sanitize("2x"), "v2x");
-    assert_eq!(bgc_codegen::sanitize("a->b"), "a_b");
+    assert_eq!(bgc_codegen::sanitize("2x"), "_2x");
+    assert_eq!(bgc_codegen::sanitize("a->b"), "a_to_b");
     assert_eq!(
         bgc_codegen::sanitize("f_frame.F_mode[1]->x"),
-        "f_frame_F_mode_1_x"
+        "f_frame_F_mode_1_to_x"
     );
-    assert_eq!(bgc_codegen::sanitize("_"), "v");
-    assert_eq!(bgc_codegen::struct_name("quarter_car"), "QuarterCar");
+    assert_eq!(bgc_codegen::sanitize("_"), "_");
+    assert_eq!(bgc_codegen::struct_name("quarter_car"), "QuarterCarModel");
+    // Names that are prelude items or the generator's own make struct names of their
+    // own shape (`<CamelCase>Model`, never `MODEL`, `Some`, `Dual` or `TABLE_..`).
+    assert_eq!(bgc_codegen::struct_name("some"), "SomeModel");
+    assert_eq!(bgc_codegen::struct_name("MODEL"), "MODELModel");
+    assert_eq!(bgc_codegen::struct_name("Self"), "SelfModel");
+    assert_eq!(bgc_codegen::struct_name("TABLE_T_X"), "TABLETXModel");
+}
+
+/// Every name of the model is bound as `m_` + its sanitised form, whatever it is, and
+/// the generator's own locals keep their names: a parameter `k` does not displace `k`.
+#[test]
+fn model_names_live_in_their_own_namespace() {
+    let mut s = samples::msd();
+    s.info.name = "None".into();
+    for (p, name) in s
+        .info
+        .parameters
+        .iter_mut()
+        .zip(["MODEL", "Some", "INSTRUMENT", "k"])
+    {
+        p.name = name.into();
+    }
+    let code = generate(&s);
+    assert!(code.contains("pub struct NoneModel;"), "{code}");
+    assert!(
+        code.contains("pub static MODEL: NoneModel = NoneModel;"),
+        "{code}"
+    );
+    for name in ["MODEL", "Some", "INSTRUMENT", "k"] {
+        assert!(
+            code.contains(&format!("let m_{name} = k[")),
+            "{name} in {code}"
+        );
+    }
+    assert!(code.contains("let k: &[f64; 5] = k[..5]"), "{code}");
 }

@@ -11,8 +11,9 @@
 //! 4. [`equations`]: graph + causality -> [`equations::System`], ordered assignments.
 //! 5. [`interpret`]: evaluates a `System` directly; implements `bgc_runtime::Model`.
 //!
-//! [`diagnostic`] and [`expr`] (with the meaning of every operator,
-//! [`expr::semantics`]) are shared by all stages; [`driver`] runs stages 1-4 on a file
+//! [`diagnostic`], [`expr`] (with the meaning of every operator,
+//! [`expr::semantics`]) and [`ident`] (the one identifier sanitiser) are shared by all
+//! stages; [`driver`] runs stages 1-4 on a file
 //! for every caller (the code generator, the `bgc` command).
 
 pub mod causality;
@@ -21,6 +22,7 @@ pub mod driver;
 pub mod elaborate;
 pub mod equations;
 pub mod expr;
+pub mod ident;
 pub mod interpret;
 pub mod parse;
 pub mod reduce;

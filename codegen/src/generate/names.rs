@@ -1,9 +1,32 @@
-//! Code generation, identifier policy: struct names, sanitised identifiers, unique names in a
-//! scope.
+//! Code generation, identifier policy: every name that comes from the model lives in a
+//! namespace of its own, so no model can name something the generator emits, a Rust
+//! keyword or an item of the prelude.
+//!
+//! - **Locals** (parameters, constants, states, variables: everything `eval`,
+//!   `prepare`, `initial_state` and `stored_energy` bind) are `m_` + the sanitised name
+//!   ([`bgc_lang::ident::sanitize`]): `mass.p` -> `m_mass_p`, `None` -> `m_None`. The
+//!   generator's own locals and generic parameters (`t`, `x`, `k`, `dx`, `effort`,
+//!   `flow`, `y`, `overrides`, `v`, `T`, `INSTRUMENT`, `OUTPUTS`, `N`, ...) never start
+//!   with `m_`, no keyword or prelude item does, and a lower-case first letter is never
+//!   a unit struct, a `static` or a `const` the generator defines, so a `let` pattern
+//!   always binds.
+//! - **Items** are the struct [`struct_name`] (`<CamelCase>Model`: letters and digits,
+//!   never an `_`), the `static MODEL` and the table arrays `TABLE_<NAME>_X` /
+//!   `TABLE_<NAME>_Y` (always with an `_`): the three shapes cannot meet, and no prelude
+//!   item ends in `Model` or starts with `TABLE_`.
+//!
+//! So nothing here is a list of reserved words; [`Names`] only keeps the sanitised
+//! names of one scope distinct (`a.b` and `a_b` sanitise alike).
 
 use super::*;
+pub use bgc_lang::ident::sanitize;
 
-/// The struct name for a model name: `quarter_car` -> `QuarterCar`.
+/// The prefix of every local identifier derived from a name of the model.
+const LOCAL_PREFIX: &str = "m_";
+
+/// The struct name for a model name: `quarter_car` -> `QuarterCarModel` (the suffix
+/// keeps it apart from the prelude: a model `some`, `option` or `dual` would otherwise
+/// define `Some`, `Option` or `Dual`).
 pub fn struct_name(model: &str) -> String {
     let mut out = String::new();
     let mut upper = true;
@@ -19,100 +42,54 @@ pub fn struct_name(model: &str) -> String {
             upper = true;
         }
     }
-    if out.is_empty() || out.starts_with(|c: char| c.is_ascii_digit()) {
+    if out.starts_with(|c: char| c.is_ascii_digit()) {
         out.insert_str(0, "Model");
     }
-    if out == "Self" {
-        out.push('_');
-    }
+    out.push_str("Model");
     out
 }
 
-/// A Rust identifier for a name of the model: `frame.mode[2].p` -> `frame_mode_2_p`
-/// (runs of separators become one `_`; uniqueness is the caller's job).
-pub fn sanitize(name: &str) -> String {
-    let mut out = String::new();
-    for c in name.chars() {
-        if c.is_ascii_alphanumeric() {
-            out.push(c);
-        } else if c == ']' {
-            continue;
-        } else if !out.ends_with('_') {
-            out.push('_');
-        }
-    }
-    while out.ends_with('_') && out.len() > 1 {
-        out.pop();
-    }
-    if out.is_empty() || out == "_" {
-        out = "v".into();
-    }
-    if out.starts_with(|c: char| c.is_ascii_digit()) {
-        out.insert(0, 'v');
-    }
-    out
-}
-
-const KEYWORDS: &[&str] = &[
-    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
-    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
-    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
-    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
-    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
-];
-
-/// Names the generated functions use themselves.
-const RESERVED: &[&str] = &[
-    "t",
-    "x",
-    "k",
-    "dx",
-    "effort",
-    "flow",
-    "y",
-    "T",
-    "Scalar",
-    "Dual",
-    "f64",
-    "usize",
-    "overrides",
-    "x0",
-    "energy",
-    "jac",
-    "xd",
-    "dxd",
-    "i",
-    "j",
-    "n",
-    "a",
-    "b",
-];
-
-/// Unique identifiers within one function scope.
+/// Unique identifiers within one scope.
 pub(super) struct Names {
-    pub(super) taken: HashSet<String>,
+    taken: HashSet<String>,
 }
 
 impl Names {
     pub(super) fn new() -> Self {
         Names {
-            taken: KEYWORDS
-                .iter()
-                .chain(RESERVED)
-                .map(|s| s.to_string())
-                .collect(),
+            taken: HashSet::new(),
         }
     }
+
+    /// The local identifier of a name of the model: `m_` + its sanitised form, made
+    /// unique in this scope.
     pub(super) fn fresh(&mut self, name: &str) -> Ident {
-        let base = sanitize(name);
+        self.unique(format!("{LOCAL_PREFIX}{}", sanitize(name)))
+    }
+
+    /// The `static` arrays of table `name`: `TABLE_<NAME>_X` and `TABLE_<NAME>_Y`,
+    /// unique in this scope.
+    pub(super) fn table(&mut self, name: &str) -> (Ident, Ident) {
+        let base = sanitize(name).to_uppercase();
+        let base = base.trim_start_matches('_');
+        let mut stem = format!("TABLE_{base}");
+        let mut n = 2;
+        while self.taken.contains(&format!("{stem}_X")) || self.taken.contains(&format!("{stem}_Y"))
+        {
+            stem = format!("TABLE_{base}_{n}");
+            n += 1;
+        }
+        (
+            self.unique(format!("{stem}_X")),
+            self.unique(format!("{stem}_Y")),
+        )
+    }
+
+    fn unique(&mut self, base: String) -> Ident {
         let mut candidate = base.clone();
-        let mut n = 1;
+        let mut n = 2;
         while self.taken.contains(&candidate) {
-            candidate = if n == 1 {
-                format!("{base}_")
-            } else {
-                format!("{base}_{n}")
-            };
+            candidate = format!("{base}_{n}");
             n += 1;
         }
         self.taken.insert(candidate.clone());

@@ -25,6 +25,7 @@ use crate::causality::{self, Causality, StorageCausality};
 use crate::diagnostic::{Diagnostic, FileId, Span};
 use crate::elaborate::{ElementId, ElementKind, GExpr, Graph, Law, PortVariable, Quantity};
 use crate::expr::{BinOp, Expr};
+use crate::ident::sanitize;
 use bgc_runtime::{
     BondInfo, ElementInfo, GroupInfo, ModelInfo, ParameterInfo, SignalSource, StateInfo, StateKind,
 };
@@ -49,26 +50,6 @@ struct Builder<'g> {
     signal_vars: Vec<VarId>,
     constants: Vec<ConstDef>,
     diags: Vec<Diagnostic>,
-}
-
-/// A Rust-identifier-like form of a name (`front.tyre` -> `front_tyre`).
-fn sanitize(name: &str) -> String {
-    let mut s = String::new();
-    let name = name.replace("->", "_to_");
-    for ch in name.chars() {
-        if ch.is_ascii_alphanumeric() {
-            s.push(ch);
-        } else if !s.ends_with('_') {
-            // Separators (`.`, `[`, `]`, `_`) collapse into one underscore.
-            s.push('_');
-        }
-    }
-    let s = s.trim_end_matches('_').to_string();
-    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
-        format!("_{s}")
-    } else {
-        s
-    }
 }
 
 /// True when an expression reads only parameters and constants (no time, state or
@@ -319,6 +300,16 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
     let mut parameters = Vec::new();
     for (p, def) in g.params.iter().zip(&params) {
         let v = eval_fixed(&def.default, &values, &[], &tables);
+        if !v.is_finite() {
+            b.diags.push(
+                Diagnostic::error(
+                    format!("the default of parameter `{}` is {v}, not a finite number", p.name),
+                    p.span,
+                    "declared here",
+                )
+                .with_note("a default must evaluate to a finite value (check for 0/0, a division by zero or an overflow)"),
+            );
+        }
         values.push(v);
         parameters.push(ParameterInfo {
             name: p.name.clone(),
