@@ -2,7 +2,7 @@
 
 mod cmd;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -14,6 +14,11 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Read imports and CSV tables only from the model file's folder and below it
+    /// (after resolving symbolic links and `..`), for services that compile models
+    /// written by others. Applies to every command that reads a model.
+    #[arg(long, global = true)]
+    confine: bool,
 }
 
 #[derive(Subcommand)]
@@ -50,7 +55,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = with_negative_numbers(Cli::command()).get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    bgc_lang::elaborate::ReadPolicy::set_process_default(bgc_lang::elaborate::ReadPolicy {
+        confine: cli.confine,
+    });
     match cli.command {
         Command::Check(args) => cmd::check::run(args),
         Command::Equations(args) => cmd::equations::run(args),
@@ -67,4 +79,19 @@ fn main() -> ExitCode {
         Command::Fit(args) => cmd::fit::run(args),
         Command::Zone(args) => cmd::zone::run(args),
     }
+}
+
+/// Every (sub)command takes negative numbers as option values (`--t-end -1`, then
+/// refused by the command's own check with a message that says why), as `--t-end=-1`
+/// already is.
+fn with_negative_numbers(command: clap::Command) -> clap::Command {
+    let names: Vec<String> = command
+        .get_subcommands()
+        .map(|s| s.get_name().to_string())
+        .collect();
+    names
+        .into_iter()
+        .fold(command.allow_negative_numbers(true), |c, name| {
+            c.mut_subcommand(name, with_negative_numbers)
+        })
 }

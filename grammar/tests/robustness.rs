@@ -232,12 +232,15 @@ proptest! {
     }
 }
 
+/// Inputs just under the model size limit (`MAX_MODEL_BYTES`, 8 MiB) go through every
+/// stage; one byte more is refused before parsing.
 #[test]
-fn ten_megabyte_inputs() {
+fn inputs_near_the_size_limit() {
+    let size = bgc_lang::elaborate::MAX_MODEL_BYTES as usize - 1000;
     // A long valid model: many statements.
     let mut s = String::from("model big {\n Se push = 1; 1 v; push -> v;\n");
     let mut i = 0;
-    while s.len() < 10_000_000 {
+    while s.len() < size - 100 {
         s.push_str(&format!(
             " I m{i} = 1; v -> m{i}; // padding padding padding\n"
         ));
@@ -247,16 +250,27 @@ fn ten_megabyte_inputs() {
     assert!(!run(&s, Duration::from_secs(120)));
     // One enormous expression.
     let mut e = String::from("model big { signal x = 1");
-    while e.len() < 10_000_000 {
+    while e.len() < size {
         e.push_str(" + 1");
     }
     e.push_str("; }");
     assert!(run(&e, Duration::from_secs(120)));
     // Garbage.
-    let g: String = (0..10_000_000u32)
+    let g: String = (0..size as u32)
         .map(|i| char::from(b"{(;x->=1 ]"[(i % 10) as usize]))
         .collect();
     assert!(run(&g, Duration::from_secs(120)));
+    // Over the limit: refused, with the size and the limit.
+    let over = " ".repeat(bgc_lang::elaborate::MAX_MODEL_BYTES as usize + 1) + &s;
+    let mut sources = Sources::default();
+    let id = sources.add("tests/valid/fuzz_input.bg", over);
+    let (graph, diags) = elaborate_source(&mut sources, id, &[]);
+    assert!(graph.is_none());
+    let text = render_diagnostics(&sources, &diags);
+    assert!(
+        text.contains("more than the 8 MiB a model may hold"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -224,14 +224,19 @@ pub(super) struct El<'s> {
     budget_reported: bool,
     instance_stack: Vec<String>,
     reported_spans: HashSet<(Span, &'static str)>,
+    /// Reads imports and tables under the policy and the size limits.
+    pub reader: super::read::Reader,
 }
 
 pub(super) fn run(
     sources: &mut Sources,
     main: FileId,
     consts: &[(String, f64)],
+    policy: super::ReadPolicy,
 ) -> (Option<Graph>, Vec<Diagnostic>) {
+    let reader = super::read::Reader::new(policy, &sources.get(main).path);
     let mut el = El {
+        reader,
         sources,
         diags: Vec::new(),
         scopes: vec![
@@ -365,6 +370,20 @@ impl El<'_> {
         seen.insert(std::fs::canonicalize(&main_path).unwrap_or(main_path));
         let mut queue = vec![main];
         let mut parse_failed = false;
+        // Model text read so far (the main file and imports), against the limit.
+        let mut model_bytes = self.sources.get(main).text.len() as u64;
+        if model_bytes > super::MAX_MODEL_BYTES {
+            self.error(Diagnostic::error(
+                format!(
+                    "the model is {model_bytes} bytes, more than the {} MiB a model may hold \
+                     (the model file and its imports together)",
+                    super::MAX_MODEL_BYTES >> 20
+                ),
+                Span::new(main, 0, 0),
+                "this file",
+            ));
+            return None;
+        }
         while let Some(fid) = queue.pop() {
             let text = self.sources.get(fid).text.clone();
             let (ast, diags) = crate::parse::parse(fid, &text);
@@ -380,8 +399,12 @@ impl El<'_> {
                     if !seen.insert(key) {
                         continue;
                     }
-                    match super::read_source(&full) {
-                        Ok(text) => queue.push(self.sources.add(&full, text)),
+                    let kind = super::read::FileKind::Model { used: model_bytes };
+                    match self.reader.read(&full, kind) {
+                        Ok(text) => {
+                            model_bytes += text.len() as u64;
+                            queue.push(self.sources.add(&full, text));
+                        }
                         Err(msg) => self.error(Diagnostic::error(
                             format!("cannot import `{path}`: {msg}"),
                             *span,

@@ -19,27 +19,41 @@ mod beam;
 pub mod dump;
 mod elab;
 pub mod graph;
+mod read;
 pub mod suggest;
 mod table;
 mod valid;
 
 pub use dump::{dump, expr_string};
 pub use graph::*;
+pub use read::{ReadPolicy, MAX_MODEL_BYTES, MAX_TABLE_BYTES};
 
 use crate::diagnostic::{Diagnostic, FileId, Sources, Span};
 use std::path::Path;
 
 /// Reads `path` (and every file it imports, and every CSV table) into `sources` and
 /// elaborates its `model`. `consts` override `const`s declared at file or model level.
+/// Reads follow [`ReadPolicy::process_default`], regular files only, within
+/// [`MAX_MODEL_BYTES`] and [`MAX_TABLE_BYTES`].
 pub fn elaborate_file(
     sources: &mut Sources,
     path: &Path,
     consts: &[(String, f64)],
 ) -> (Option<Graph>, Vec<Diagnostic>) {
-    match read_source(path) {
+    elaborate_file_with(sources, path, consts, ReadPolicy::process_default())
+}
+
+/// [`elaborate_file`] with an explicit [`ReadPolicy`].
+pub fn elaborate_file_with(
+    sources: &mut Sources,
+    path: &Path,
+    consts: &[(String, f64)],
+    policy: ReadPolicy,
+) -> (Option<Graph>, Vec<Diagnostic>) {
+    match read::read_text(path, read::FileKind::Model { used: 0 }) {
         Ok(text) => {
             let id = sources.add(path, text);
-            elaborate_source(sources, id, consts)
+            elaborate_source_with(sources, id, consts, policy)
         }
         Err(msg) => {
             let id = sources.add(path, String::new());
@@ -56,14 +70,24 @@ pub fn elaborate_file(
 }
 
 /// Elaborates a file already in `sources` (imports and tables are read relative to its
-/// path).
+/// path, under [`ReadPolicy::process_default`]).
 pub fn elaborate_source(
     sources: &mut Sources,
     file: FileId,
     consts: &[(String, f64)],
 ) -> (Option<Graph>, Vec<Diagnostic>) {
+    elaborate_source_with(sources, file, consts, ReadPolicy::process_default())
+}
+
+/// [`elaborate_source`] with an explicit [`ReadPolicy`].
+pub fn elaborate_source_with(
+    sources: &mut Sources,
+    file: FileId,
+    consts: &[(String, f64)],
+    policy: ReadPolicy,
+) -> (Option<Graph>, Vec<Diagnostic>) {
     let (graph, diags) =
-        crate::diagnostic::with_big_stack(file, move || elab::run(sources, file, consts));
+        crate::diagnostic::with_big_stack(file, move || elab::run(sources, file, consts, policy));
     if let Some(g) = &graph {
         debug_assert_eq!(
             g.validate(),
@@ -72,15 +96,4 @@ pub fn elaborate_source(
         );
     }
     (graph, diags)
-}
-
-/// Reads a text file; a file that is not UTF-8 is an error, not a panic.
-pub(crate) fn read_source(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
-    String::from_utf8(bytes).map_err(|e| {
-        format!(
-            "not UTF-8 text (invalid byte at offset {})",
-            e.utf8_error().valid_up_to()
-        )
-    })
 }

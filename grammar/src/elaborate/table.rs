@@ -1,5 +1,10 @@
 //! Lookup tables from two-column CSV text: an optional header line, then `x,y` rows
-//! with strictly increasing `x`. Errors point at the CSV line.
+//! with strictly increasing `x`. Errors point at the CSV line; at most
+//! [`MAX_ROW_ERRORS`] rows are reported (a file that is not a table at all, such as
+//! `/etc/passwd`, is not quoted line by line), and the renderer clips long lines.
+
+/// Bad rows reported per table; the last report counts the rest.
+pub const MAX_ROW_ERRORS: usize = 3;
 
 use crate::diagnostic::{Diagnostic, FileId, Span};
 
@@ -68,6 +73,15 @@ pub fn parse_csv(
             ),
         }
     }
+    if diags.len() > MAX_ROW_ERRORS {
+        let more = diags.len() - MAX_ROW_ERRORS;
+        diags.truncate(MAX_ROW_ERRORS);
+        if let Some(last) = diags.last_mut() {
+            last.notes.push(format!(
+                "{more} more bad row(s) in this file are not shown; is it a two-column CSV table?"
+            ));
+        }
+    }
     if xs.is_empty() && diags.is_empty() {
         diags.push(Diagnostic::error(
             format!("table `{name}` has no rows"),
@@ -99,5 +113,26 @@ mod tests {
         let e = parse_csv(f, "0,0\n1,1\n1,2\n", d, "t").unwrap_err();
         assert!(e[0].message.contains("must increase"));
         assert!(parse_csv(f, "x,y\n", d, "t").is_err());
+    }
+
+    /// A file that is no table (here shaped like `/etc/passwd`) is not quoted line by
+    /// line: three rows, and a count of the rest.
+    #[test]
+    fn bad_rows_are_reported_at_most_three_times() {
+        let f = FileId(0);
+        let d = Span::new(f, 0, 0);
+        let text: String = (0..23)
+            .map(|i| format!("user{i}:x:{i}:{i}::/home/user{i}:/bin/sh\n"))
+            .collect();
+        let e = parse_csv(f, &text, d, "t").unwrap_err();
+        assert_eq!(e.len(), MAX_ROW_ERRORS);
+        // The first line is taken as the header: 22 bad rows, 19 not shown.
+        assert!(
+            e[2].notes
+                .iter()
+                .any(|n| n.starts_with("19 more bad row(s)")),
+            "{:?}",
+            e[2].notes
+        );
     }
 }

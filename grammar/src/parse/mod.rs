@@ -844,6 +844,17 @@ impl Builder {
             }
             Rule::number => {
                 let v = p.as_str().parse::<f64>().unwrap_or(f64::NAN);
+                if !v.is_finite() {
+                    // `1e999` overflows to infinity: refused, not carried as `inf`.
+                    self.diags.push(
+                        Diagnostic::error(
+                            format!("the number `{}` is not a finite 64-bit value", p.as_str()),
+                            span,
+                            "too large",
+                        )
+                        .with_note("numbers must lie within about ±1.8e308"),
+                    );
+                }
                 (
                     Expr {
                         kind: ExprKind::Num(v),

@@ -104,6 +104,16 @@ impl El<'_> {
             }
             None => self.const_eval(&c.value, scope),
         };
+        if let Some(v) = value.filter(|v| !v.is_finite()) {
+            self.error(
+                Diagnostic::error(
+                    format!("const `{}` is {v}, not a finite number", c.name.name),
+                    c.value.span,
+                    "evaluates to a value that is not finite",
+                )
+                .with_note("check for 0/0, a division by zero or an overflow"),
+            );
+        }
         if let Some(v) = value {
             // A const in a loop body is local to the iteration.
             let target = if matches!(self.scopes[scope].kind, ScopeKind::Loop) {
@@ -465,9 +475,7 @@ impl El<'_> {
             self.once(submodel.span, "unknown-submodel", d);
             return;
         };
-        if self.instance_stack.contains(&def.name.name)
-            || self.instance_stack.len() >= MAX_INSTANCE_DEPTH
-        {
+        if self.instance_stack.contains(&def.name.name) {
             let mut chain = self.instance_stack.clone();
             chain.push(def.name.name.clone());
             self.once(
@@ -479,6 +487,28 @@ impl El<'_> {
                     "instantiated inside itself",
                 )
                 .with_note(format!("instances: {}", chain.join(" -> "))),
+            );
+            return;
+        }
+        if self.instance_stack.len() >= MAX_INSTANCE_DEPTH {
+            let outer = self.instance_stack.first().cloned().unwrap_or_default();
+            self.once(
+                span,
+                "recursive",
+                Diagnostic::error(
+                    format!(
+                        "submodels are nested more than {MAX_INSTANCE_DEPTH} deep: the depth \
+                         limit was reached at `{}`",
+                        def.name.name
+                    ),
+                    span,
+                    format!("instance {} levels deep", MAX_INSTANCE_DEPTH + 1),
+                )
+                .with_note(format!(
+                    "the nesting starts at `{outer}` and goes on to `{}`; flatten some levels \
+                     (the chain has no cycle)",
+                    self.instance_stack.last().cloned().unwrap_or_default()
+                )),
             );
             return;
         }
@@ -599,7 +629,10 @@ impl El<'_> {
         name: &str,
     ) -> Option<(Vec<f64>, Vec<f64>)> {
         let full = self.file_dir(path_span.file).join(path);
-        match crate::elaborate::read_source(&full) {
+        match self
+            .reader
+            .read(&full, crate::elaborate::read::FileKind::Table)
+        {
             Err(msg) => {
                 self.once(
                     path_span,
