@@ -731,3 +731,86 @@ fn a_misspelled_set_fails_fast_with_a_suggestion_and_no_build() {
     assert_eq!(control.status.code(), Some(1), "{}", text(&control.stderr));
     let _ = std::fs::remove_dir_all(&target);
 }
+
+/// Every command parses a negative number as an option value (issue 11 item 14) and
+/// then refuses it with its own message, exit 2.
+#[test]
+fn negative_option_values_parse_in_every_command() {
+    for (args, message) in [
+        (
+            &["compare", "models/msd.bg", "models/msd.bg", "--t-end", "-1"][..],
+            "must be a positive number, got -1",
+        ),
+        (
+            &["linearize", "models/msd.bg", "--at-time", "-1"][..],
+            "--at-time must be a time >= 0, got -1",
+        ),
+        (
+            &["beam", "--length", "-1"][..],
+            "--length must be a positive number, got -1",
+        ),
+    ] {
+        let out = bgc(args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(message), "{args:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+}
+
+/// `--confine` (issue 11 item 3) reaches every command that reads a model: a table
+/// outside the model's folder, directly or through a symbolic link, is refused; the
+/// same model is read without the option.
+#[test]
+fn confine_keeps_tables_and_imports_in_the_model_folder() {
+    let root = std::env::temp_dir().join(format!("bgc-cli-confine-{}", std::process::id()));
+    let dir = root.join("models");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(root.join("outside.csv"), "0,0\n1,1\n").unwrap();
+    let link = dir.join("link.csv");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(root.join("outside.csv"), &link).unwrap();
+    for table in ["../outside.csv", "link.csv"] {
+        let model = dir.join("m.bg");
+        std::fs::write(
+            &model,
+            format!(
+                "model m {{ table tab = {table:?}; MSe f = tab(t); 1 v; I m = 1; C k = 1; \
+                 f -> v; v -> m; v -> k; }}\n"
+            ),
+        )
+        .unwrap();
+        let model = model.to_str().unwrap();
+        for command in [
+            &["check", model][..],
+            &["equations", model][..],
+            &["simulate", model, "--interpret", "--t-end", "0.1"][..],
+        ] {
+            let confined: Vec<&str> = command.iter().copied().chain(["--confine"]).collect();
+            let out = bgc(&confined);
+            let err = text(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{confined:?}: {err}");
+            assert!(err.contains("outside the model's folder"), "{confined:?}: {err}");
+            let out = bgc(command);
+            assert!(out.status.success(), "{command:?}: {}", text(&out.stderr));
+        }
+    }
+    std::fs::remove_dir_all(&root).ok();
+}
+
+/// Files that are not regular files are refused at once, not read until memory runs
+/// out (`/dev/zero`) or until a writer comes (`/dev/stdin`).
+#[test]
+fn devices_are_refused_as_tables_and_imports() {
+    for (name, model) in [
+        ("zero_table.bg", "model m { table tab = \"/dev/zero\"; MSe f = tab(t); 1 v; I m = 1; f -> v; v -> m; }\n"),
+        ("stdin_table.bg", "model m { table tab = \"/dev/stdin\"; MSe f = tab(t); 1 v; I m = 1; f -> v; v -> m; }\n"),
+        ("zero_import.bg", "import \"/dev/zero\";\nmodel m { Se f = 1; 1 v; I m = 1; f -> v; v -> m; }\n"),
+    ] {
+        let path = temp_file(name, model);
+        let out = bgc(&["check", path.to_str().unwrap()]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains("not a regular file"), "{name}: {err}");
+    }
+}
