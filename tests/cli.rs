@@ -790,7 +790,10 @@ fn confine_keeps_tables_and_imports_in_the_model_folder() {
             let out = bgc(&confined);
             let err = text(&out.stderr);
             assert_eq!(out.status.code(), Some(1), "{confined:?}: {err}");
-            assert!(err.contains("outside the model's folder"), "{confined:?}: {err}");
+            assert!(
+                err.contains("outside the model's folder"),
+                "{confined:?}: {err}"
+            );
             let out = bgc(command);
             assert!(out.status.success(), "{command:?}: {}", text(&out.stderr));
         }
