@@ -1,10 +1,16 @@
 //! The standard simulator command line, shared by generated simulators and `bgc`.
 //!
 //! A generated simulator's `main` is `bgc_runtime::cli::main(&MODEL)`, which offers
-//! `simulate`, `activity` and `info`. `bgc simulate FILE` and `bgc activity FILE` flatten
-//! [`SimulateArgs`] / [`ActivityArgs`] into their own arguments and call
-//! [`run_simulate`] / [`run_activity`] with the interpreted model, so both speak the same
-//! options.
+//! `simulate`, `activity`, `sweep`, `linearize` and `info`. A simulator of two models
+//! (a model and its reduction, or two `const` variants of one file) has
+//! `main_pair(&A, &B)`, which offers `compare` (A against B), `linearize` (A with B
+//! beside it) and `sweep` (A swept, B the reference of `rs` metrics). `bgc simulate
+//! FILE` and the other commands flatten the same argument structs ([`SimulateArgs`],
+//! [`ActivityArgs`], [`crate::sweep::SweepArgs`], [`compare::CompareArgs`],
+//! [`linearize::LinearizeArgs`]) into their own arguments and call the same `run_*`
+//! functions with interpreted models under `--interpret`, so both backends speak the
+//! same options and print the same results. Every command that runs a model takes the
+//! solver options of [`SolverArgs`].
 //!
 //! Guarantees:
 //! - Exit codes: 0 success; 1 the run failed (the message says when and which state;
@@ -22,6 +28,9 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+pub mod compare;
+pub mod linearize;
+
 use crate::activity::{analyze, AnalysisOptions};
 use crate::model::{InitialCondition, Model, ModelInfo};
 use crate::solve::{simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions};
@@ -35,12 +44,11 @@ pub enum InitArg {
     Equilibrium,
 }
 
-/// Options of `simulate` (and the run part of `activity`).
+/// The solver options every command that runs a model takes (`simulate`, `activity`,
+/// `sweep`, `compare`, `linearize`, `bgc zone`): flattened into each, so the flags and
+/// their defaults are declared once.
 #[derive(Args, Clone, Debug, PartialEq)]
-pub struct SimulateArgs {
-    /// Override a parameter, e.g. `--set front.k=2e5` (repeatable).
-    #[arg(long = "set", value_name = "NAME=VALUE")]
-    pub set: Vec<String>,
+pub struct SolverArgs {
     /// End time of the run (default: the model's `t_end` parameter if it has one, else
     /// 10).
     #[arg(long, allow_hyphen_values = true)]
@@ -59,11 +67,8 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1e-9, allow_hyphen_values = true)]
     pub atol: f64,
     /// Output interval (default: t-end / 1000).
-    #[arg(long, conflicts_with = "every_step", allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub dt: Option<f64>,
-    /// Write every accepted step instead of a fixed grid.
-    #[arg(long)]
-    pub every_step: bool,
     /// Steps before the run is given up.
     #[arg(long, default_value_t = 10_000_000)]
     pub max_steps: usize,
@@ -75,6 +80,87 @@ pub struct SimulateArgs {
     /// makes it `equilibrium`, otherwise `default`).
     #[arg(long, value_enum)]
     pub init: Option<InitArg>,
+}
+
+impl Default for SolverArgs {
+    /// The defaults of the flags.
+    fn default() -> Self {
+        SolverArgs {
+            t_end: None,
+            method: Method::Bdf,
+            rtol: 1e-6,
+            atol: 1e-9,
+            dt: None,
+            max_steps: 10_000_000,
+            max_step: None,
+            init: None,
+        }
+    }
+}
+
+impl SolverArgs {
+    /// The simulate arguments of a run on a grid with these options and `set`.
+    pub fn simulate_args(&self, set: &[String]) -> SimulateArgs {
+        SimulateArgs {
+            set: set.to_vec(),
+            solver: self.clone(),
+            every_step: false,
+            columns: Vec::new(),
+            output: None,
+        }
+    }
+
+    /// The command-line words that parse back to these options.
+    pub fn to_args(&self) -> Vec<OsString> {
+        let mut out: Vec<OsString> = Vec::new();
+        let mut push = |flag: &str, value: String| {
+            out.push(flag.into());
+            out.push(value.into());
+        };
+        if let Some(t) = self.t_end {
+            push("--t-end", format!("{t:?}"));
+        }
+        push("--method", value_name(&self.method));
+        push("--rtol", format!("{:?}", self.rtol));
+        push("--atol", format!("{:?}", self.atol));
+        if let Some(dt) = self.dt {
+            push("--dt", format!("{dt:?}"));
+        }
+        push("--max-steps", self.max_steps.to_string());
+        if let Some(h) = self.max_step {
+            push("--max-step", format!("{h:?}"));
+        }
+        if let Some(init) = &self.init {
+            push("--init", value_name(init));
+        }
+        out
+    }
+
+    /// The initial condition these options ask for, the model's declaration filled in
+    /// where they are silent (see [`with_model_defaults`]).
+    pub fn initial(&self, info: &ModelInfo) -> Initial {
+        let init = self.init.unwrap_or(match info.initial_condition {
+            InitialCondition::Given => InitArg::Default,
+            InitialCondition::Equilibrium => InitArg::Equilibrium,
+        });
+        match init {
+            InitArg::Default => Initial::Default,
+            InitArg::Equilibrium => Initial::Equilibrium,
+        }
+    }
+}
+
+/// Options of `simulate` (and the run part of `activity`).
+#[derive(Args, Clone, Debug, PartialEq)]
+pub struct SimulateArgs {
+    /// Override a parameter, e.g. `--set front.k=2e5` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    #[command(flatten)]
+    pub solver: SolverArgs,
+    /// Write every accepted step instead of a fixed grid.
+    #[arg(long, conflicts_with = "dt")]
+    pub every_step: bool,
     /// Columns to write, e.g. `--columns body.p,x_body` (default: all).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     pub columns: Vec<String>,
@@ -125,6 +211,24 @@ enum Command {
     Info,
     /// Run the model over a parameter grid: activity verdicts per point, maps.
     Sweep(crate::sweep::SweepArgs),
+    /// Modes of the model linearised about an operating point.
+    Linearize(linearize::LinearizeArgs),
+}
+
+#[derive(Parser, Debug)]
+struct PairCli {
+    #[command(subcommand)]
+    command: PairCommand,
+}
+
+#[derive(Subcommand, Debug)]
+enum PairCommand {
+    /// Residual sums of the outputs of model A against model B on the same inputs.
+    Compare(compare::CompareArgs),
+    /// Modes of model A linearised about an operating point, model B's beside them.
+    Linearize(linearize::LinearizeArgs),
+    /// Run model A over a parameter grid; `rs` metrics compare it with model B.
+    Sweep(crate::sweep::SweepArgs),
 }
 
 /// The `main` of a generated simulator: parses `std::env::args` and runs the subcommand.
@@ -139,31 +243,16 @@ where
     T: Into<std::ffi::OsString> + Clone,
 {
     let name = model.info().name.clone();
-    // clap wants a 'static name: leaked, once per call (once per simulator process).
-    let static_name: &'static str = Box::leak(name.clone().into_boxed_str());
-    let command = <Cli as clap::CommandFactory>::command()
-        .name(static_name)
-        .about(format!(
-            "Simulator of the bond-graph model `{name}` (generated by bgc)"
-        ));
-    let matches = match command.try_get_matches_from(args) {
-        Ok(m) => m,
-        Err(e) => {
-            let _ = e.print();
-            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
-        }
-    };
-    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+    let about = format!("Simulator of the bond-graph model `{name}` (generated by bgc)");
+    let cli: Cli = match parse_command_line(name, about, args) {
         Ok(c) => c,
-        Err(e) => {
-            let _ = e.print();
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     match cli.command {
         Command::Simulate(args) => run_simulate(model, &args),
         Command::Activity(args) => run_activity(model, &args),
-        Command::Sweep(args) => crate::sweep::run_sweep(model, &args),
+        Command::Sweep(args) => crate::sweep::run_sweep(model, None, &args),
+        Command::Linearize(args) => linearize::run_linearize(model, None, &args),
         Command::Info => match serde_json::to_string_pretty(model.info()) {
             Ok(s) => print_stdout(&format!("{s}\n"), ExitCode::SUCCESS),
             Err(e) => {
@@ -171,6 +260,58 @@ where
                 ExitCode::from(1)
             }
         },
+    }
+}
+
+/// Parses a simulator's command line under its name; `Err` is the exit code after
+/// clap printed the help, the version or the usage error.
+fn parse_command_line<C, I, T>(name: String, about: String, args: I) -> Result<C, ExitCode>
+where
+    C: clap::Parser,
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    // clap wants a 'static name: leaked, once per call (once per simulator process).
+    let static_name: &'static str = Box::leak(name.into_boxed_str());
+    let command = <C as clap::CommandFactory>::command()
+        .name(static_name)
+        .about(about);
+    let matches = match command.try_get_matches_from(args) {
+        Ok(m) => m,
+        Err(e) => {
+            let _ = e.print();
+            return Err(ExitCode::from(e.exit_code().clamp(0, 255) as u8));
+        }
+    };
+    <C as clap::FromArgMatches>::from_arg_matches(&matches).map_err(|e| {
+        let _ = e.print();
+        ExitCode::from(2)
+    })
+}
+
+/// The `main` of a generated simulator of two models, A and B: parses
+/// `std::env::args` and runs `compare`, `linearize` or `sweep` with both.
+pub fn main_pair(a: &dyn Model, b: &dyn Model) -> ExitCode {
+    main_pair_with_args(a, b, std::env::args_os())
+}
+
+/// [`main_pair`] with the arguments given (the first is the program name).
+pub fn main_pair_with_args<I, T>(a: &dyn Model, b: &dyn Model, args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let (na, nb) = (&a.info().name, &b.info().name);
+    let about =
+        format!("Simulator of the bond-graph models `{na}` (A) and `{nb}` (B) (generated by bgc)");
+    let cli: PairCli = match parse_command_line(format!("{na}-vs-{nb}"), about, args) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    match cli.command {
+        PairCommand::Compare(args) => compare::run_compare(a, b, &args),
+        PairCommand::Linearize(args) => linearize::run_linearize(a, Some(b), &args),
+        PairCommand::Sweep(args) => crate::sweep::run_sweep(a, Some(b), &args),
     }
 }
 
@@ -228,7 +369,7 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
     }
     let k = model.prepare(&overrides);
     let sim_args = with_model_defaults(&args.sim, info, &k);
-    let t_end = sim_args.t_end.unwrap_or(DEFAULT_END_TIME);
+    let t_end = sim_args.solver.t_end.unwrap_or(DEFAULT_END_TIME);
     let window = (args.from.unwrap_or(0.0), args.to.unwrap_or(t_end));
     let options = solve_options(&sim_args, Some(window));
     let sim = match simulate(model, &k, &options) {
@@ -278,13 +419,13 @@ pub const DEFAULT_END_TIME: f64 = 10.0;
 /// else the model's [`InitialCondition`]).
 pub fn with_model_defaults(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> SimulateArgs {
     let mut args = args.clone();
-    if args.t_end.is_none() {
-        args.t_end = info
+    if args.solver.t_end.is_none() {
+        args.solver.t_end = info
             .parameter_index("t_end")
             .and_then(|i| k.get(i).copied());
     }
-    if args.init.is_none() {
-        args.init = Some(match info.initial_condition {
+    if args.solver.init.is_none() {
+        args.solver.init = Some(match info.initial_condition {
             InitialCondition::Given => InitArg::Default,
             InitialCondition::Equilibrium => InitArg::Equilibrium,
         });
@@ -294,6 +435,8 @@ pub fn with_model_defaults(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> 
 
 /// The solver options the simulate arguments describe; `window` for `activity`.
 pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOptions {
+    let every_step = args.every_step;
+    let args = &args.solver;
     let t_end = args.t_end.unwrap_or(DEFAULT_END_TIME);
     let grid = args.dt.unwrap_or(t_end / 1000.0);
     SolveOptions {
@@ -301,13 +444,13 @@ pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOp
         rtol: args.rtol,
         atol: args.atol,
         t_end,
-        output: if args.every_step {
+        output: if every_step {
             Output::EveryStep
         } else {
             Output::Grid(grid)
         },
         max_steps: args.max_steps,
-        max_step: if args.every_step {
+        max_step: if every_step {
             args.max_step
         } else {
             Some(args.max_step.unwrap_or(grid))
@@ -397,22 +540,11 @@ impl SimulateArgs {
             let word = parse_setting(word).map_or_else(|_| word.clone(), |s| s.to_arg());
             push("--set", word);
         }
-        if let Some(t) = self.t_end {
-            push("--t-end", format!("{t:?}"));
-        }
-        push("--method", value_name(&self.method));
-        push("--rtol", format!("{:?}", self.rtol));
-        push("--atol", format!("{:?}", self.atol));
-        if let Some(dt) = self.dt {
-            push("--dt", format!("{dt:?}"));
-        }
-        push("--max-steps", self.max_steps.to_string());
-        if let Some(h) = self.max_step {
-            push("--max-step", format!("{h:?}"));
-        }
-        if let Some(init) = &self.init {
-            push("--init", value_name(init));
-        }
+        out.extend(self.solver.to_args());
+        let mut push = |flag: &str, value: String| {
+            out.push(flag.into());
+            out.push(value.into());
+        };
         if !self.columns.is_empty() {
             push("--columns", self.columns.join(","));
         }
@@ -519,7 +651,7 @@ fn write_csv(
 }
 
 /// A CSV error as the I/O error it is (so that a closed pipe is still recognised).
-fn csv_io_error(e: csv::Error) -> io::Error {
+pub(crate) fn csv_io_error(e: csv::Error) -> io::Error {
     match e.into_kind() {
         csv::ErrorKind::Io(e) => e,
         other => io::Error::other(format!("{other:?}")),
@@ -527,7 +659,7 @@ fn csv_io_error(e: csv::Error) -> io::Error {
 }
 
 /// A JSON error as the I/O error it is, when it is one.
-fn json_io_error(e: serde_json::Error) -> io::Error {
+pub(crate) fn json_io_error(e: serde_json::Error) -> io::Error {
     match e.io_error_kind() {
         Some(kind) => io::Error::new(kind, e),
         None => io::Error::other(e),
@@ -631,7 +763,7 @@ fn report_failure(sim: &Simulation, samples_written: bool) -> ExitCode {
     }
 }
 
-fn usage(message: &str) -> ExitCode {
+pub(crate) fn usage(message: &str) -> ExitCode {
     for line in message.lines() {
         eprintln!("error: {line}");
     }
@@ -771,9 +903,9 @@ mod tests {
         .map_err(|e| e.to_string())
         .unwrap()
         .sim;
-        assert_eq!(args.t_end, Some(-1.0));
-        assert_eq!(args.max_step, Some(-2e-3));
-        assert_eq!(args.atol, -1e-9);
+        assert_eq!(args.solver.t_end, Some(-1.0));
+        assert_eq!(args.solver.max_step, Some(-2e-3));
+        assert_eq!(args.solver.atol, -1e-9);
     }
 
     #[test]
@@ -822,7 +954,7 @@ mod tests {
         let again = parse(first.to_args());
         // The same options, and every value bit for bit.
         assert_eq!(
-            again.sim.t_end.map(f64::to_bits),
+            again.sim.solver.t_end.map(f64::to_bits),
             Some((-2.5e-7f64).to_bits())
         );
         assert_eq!(

@@ -14,13 +14,19 @@
 //!   `G.bond` and `G.junction` (where it occurs), `G.valid` (`true` when `max_ra` is
 //!   below `--threshold`: the group may be removed), then each `--metric` as
 //!   `KIND:OUTPUT`, `steps` (accepted solver steps), `status` (`ok` or `failed`) and
-//!   `error` (the failure's message). Empty fields are values a failed point does not
+//!   `error` (the failure's message). `--metric rs:OUTPUT` gives two columns,
+//!   `rs:OUTPUT` (`integral_0^T |y - y_ref| dt`) and `rs_normalised:OUTPUT` (that over
+//!   `integral_0^T |y| dt`), the residual sum of the output against the reference
+//!   model (`--reference-const` / `--reference`) run with the same parameters: the
+//!   numbers `compare` prints for that point (one function,
+//!   [`crate::cli::compare::run_pair`], computes both; a second solve of the swept
+//!   model, paired with the reference). Empty fields are values a failed point does not
 //!   have. The file is byte-identical whatever `--jobs` is, sharded and merged or
 //!   interrupted and resumed.
 //! - `timing.csv`: `point,wall_s`, each point's wall time, apart so that `points.csv`
 //!   is reproducible.
 //! - `sweep.json`: the model (name, file and its hash, a fingerprint of the compiled
-//!   model), the bgc version, the command, the grids, `--set`, threshold, solver method
+//!   model; the same for the reference model when there is one), the bgc version, the command, the grids, `--set`, threshold, solver method
 //!   and tolerances, metrics, shard, and once complete a summary: points valid /
 //!   invalid / unmeasured / failed per group and, for a two-parameter grid, the
 //!   threshold line (`boundary`, in parameter values).
@@ -57,9 +63,8 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 
-use crate::cli::{parse_overrides, InitArg, SimulateArgs};
+use crate::cli::{parse_overrides, InitArg, SimulateArgs, SolverArgs};
 use crate::model::Model;
-use crate::solve::Method;
 use files::{Description, ModelRecord, PointsFileRecord, Shard, SolverRecord, SweepRecord};
 use point::{Evaluator, Metric};
 
@@ -87,9 +92,20 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 0.05)]
     pub threshold: f64,
     /// An output metric per point: `max_abs:OUTPUT`, `rms:OUTPUT` or `final:OUTPUT`
-    /// (repeatable; a state name works too).
+    /// (a state name works too), or the residual sum against the reference model,
+    /// `rs:OUTPUT` (the columns `rs:OUTPUT` and `rs_normalised:OUTPUT`) or
+    /// `rs_normalised:OUTPUT` alone (repeatable).
     #[arg(long = "metric", value_name = "KIND:OUTPUT")]
     pub metric: Vec<String>,
+    /// The reference of `rs` metrics: another model file, run at every point with the
+    /// same parameters (default: the swept file, with `--reference-const`).
+    #[arg(long, value_name = "B.bg")]
+    pub reference: Option<PathBuf>,
+    /// A `const` of the reference model, e.g. `--reference-const n_flex=0` for the
+    /// rigid truck against the flexible one (repeatable; without `--reference` it is
+    /// added to the swept model's `--const`s).
+    #[arg(long = "reference-const", value_name = "NAME=VALUE")]
+    pub reference_const: Vec<String>,
     /// Continue an interrupted sweep in the same folder.
     #[arg(long)]
     pub resume: bool,
@@ -103,30 +119,8 @@ pub struct SweepArgs {
     /// Refuse sweeps of more points than this.
     #[arg(long, default_value_t = 100_000, value_name = "N")]
     pub max_points: usize,
-    /// End time of every run (default: the model's `t_end` parameter, else 10).
-    #[arg(long)]
-    pub t_end: Option<f64>,
-    /// Integration method.
-    #[arg(long, value_enum, default_value_t = Method::Bdf)]
-    pub method: Method,
-    /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-6)]
-    pub rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-9)]
-    pub atol: f64,
-    /// Output interval of each run (default: t-end / 1000); it bounds the step too.
-    #[arg(long)]
-    pub dt: Option<f64>,
-    /// Steps before a run is given up.
-    #[arg(long, default_value_t = 10_000_000)]
-    pub max_steps: usize,
-    /// Longest step the solver may take (default: the output interval).
-    #[arg(long)]
-    pub max_step: Option<f64>,
-    /// Initial state (default: what the model declares).
-    #[arg(long, value_enum)]
-    pub init: Option<InitArg>,
+    #[command(flatten)]
+    pub solver: SolverArgs,
     /// Start of the activity window (default 0).
     #[arg(long)]
     pub from: Option<f64>,
@@ -158,20 +152,7 @@ fn io_error(message: &str) -> ExitCode {
 /// The run options every point shares, as the simulate arguments the `activity`
 /// command builds its runs from.
 fn simulate_args(args: &SweepArgs) -> SimulateArgs {
-    SimulateArgs {
-        set: Vec::new(),
-        t_end: args.t_end,
-        method: args.method,
-        rtol: args.rtol,
-        atol: args.atol,
-        dt: args.dt,
-        every_step: false,
-        max_steps: args.max_steps,
-        max_step: args.max_step,
-        init: args.init,
-        columns: Vec::new(),
-        output: None,
-    }
+    args.solver.simulate_args(&[])
 }
 
 /// The fingerprint of a compiled model: its metadata and default parameter vector.
@@ -195,7 +176,11 @@ struct Plan<'a> {
     jobs: usize,
 }
 
-fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> {
+fn plan<'a>(
+    model: &'a dyn Model,
+    reference: Option<&'a dyn Model>,
+    args: &SweepArgs,
+) -> Result<Plan<'a>, String> {
     let info = model.info();
     let Some(dir) = args.output.clone() else {
         return Err(
@@ -225,6 +210,19 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
             Ok(m) if metrics.iter().any(|x: &Metric| x.column() == m.column()) => {
                 errors.push(format!("--metric {}: given twice", m.column()))
             }
+            Ok(m) if m.kind == point::MetricKind::Rs => {
+                // `rs:y` gives the normalised sum too, unless it is asked for apart.
+                let normalised = Metric {
+                    kind: point::MetricKind::RsNormalised,
+                    ..m.clone()
+                };
+                metrics.push(m);
+                if !args.metric.iter().any(|w| {
+                    Metric::parse(info, w).is_ok_and(|x| x.column() == normalised.column())
+                }) {
+                    metrics.push(normalised);
+                }
+            }
             Ok(m) => metrics.push(m),
             Err(e) => errors.push(e),
         }
@@ -232,6 +230,7 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
     if !errors.is_empty() {
         return Err(errors.join("\n"));
     }
+    let reference = plan_reference(model, reference, args, &points, &metrics)?;
     // The options themselves (tolerances, window, end time) are checked by the solver
     // on a trial of the first point's settings, so that bad options are a usage error
     // and not a sweep of failed points.
@@ -243,7 +242,7 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
         }
         let k = model.prepare(&o);
         let a = crate::cli::with_model_defaults(&sim, info, &k);
-        let t_end = a.t_end.unwrap_or(crate::cli::DEFAULT_END_TIME);
+        let t_end = a.solver.t_end.unwrap_or(crate::cli::DEFAULT_END_TIME);
         let window = (args.from.unwrap_or(0.0), args.to.unwrap_or(t_end));
         let options = crate::cli::solve_options(&a, Some(window));
         crate::solve::check_options(&options).map_err(|e| e.to_string())?;
@@ -275,14 +274,14 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
         points: points.values.len(),
         threshold: args.threshold,
         solver: SolverRecord {
-            method: args.method.name().into(),
-            rtol: args.rtol,
-            atol: args.atol,
-            t_end: args.t_end,
-            dt: args.dt,
-            max_steps: args.max_steps,
-            max_step: args.max_step,
-            init: args.init.map(|i| match i {
+            method: args.solver.method.name().into(),
+            rtol: args.solver.rtol,
+            atol: args.solver.atol,
+            t_end: args.solver.t_end,
+            dt: args.solver.dt,
+            max_steps: args.solver.max_steps,
+            max_step: args.solver.max_step,
+            init: args.solver.init.map(|i| match i {
                 InitArg::Default => "default".into(),
                 InitArg::Equilibrium => "equilibrium".into(),
             }),
@@ -290,6 +289,17 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
             to: args.to,
         },
         metrics: metric_names.clone(),
+        reference: reference.as_ref().map(|r| {
+            let file = args.reference.as_ref().or(args.model_file.as_ref());
+            let text = file.and_then(|f| std::fs::read(f).ok());
+            files::ReferenceRecord {
+                name: r.model.info().name.clone(),
+                file: file.map(|f| f.display().to_string()),
+                file_hash: text.as_deref().map(files::content_hash),
+                consts: args.reference_const.clone(),
+                fingerprint: model_fingerprint(r.model),
+            }
+        }),
         parameters: points.names.clone(),
         groups: groups.clone(),
         columns: files::columns(&points.names, &groups, &metric_names),
@@ -324,6 +334,7 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
         to: args.to,
         threshold: args.threshold,
         metrics,
+        reference,
     };
     Ok(Plan {
         dir,
@@ -335,9 +346,85 @@ fn plan<'a>(model: &'a dyn Model, args: &SweepArgs) -> Result<Plan<'a>, String> 
     })
 }
 
-/// `sweep`: see the module documentation.
-pub fn run_sweep(model: &dyn Model, args: &SweepArgs) -> ExitCode {
-    let plan = match plan(model, args) {
+/// The reference of the residual-sum metrics, checked against the swept model: the
+/// `--set` names and the swept parameters must be parameters of both models, the
+/// compared outputs outputs of both. `None` when no metric is a residual sum (a
+/// reference given then is an error: it would be compiled and never run).
+fn plan_reference<'a>(
+    model: &'a dyn Model,
+    reference: Option<&'a dyn Model>,
+    args: &SweepArgs,
+    points: &grid::Points,
+    metrics: &[Metric],
+) -> Result<Option<point::Reference<'a>>, String> {
+    let residual: Vec<&Metric> = metrics.iter().filter(|m| m.kind.is_residual()).collect();
+    let asked = args.reference.is_some() || !args.reference_const.is_empty();
+    let Some(b) = reference else {
+        if let Some(m) = residual.first() {
+            return Err(format!(
+                "--metric {}: a residual sum needs a reference model to compare with: give \
+                 `bgc sweep` --reference-const NAME=VALUE (the same file with other consts, \
+                 e.g. n_flex=0) or --reference B.bg",
+                m.column()
+            ));
+        }
+        if asked {
+            return Err(
+                "--reference / --reference-const: this simulator holds one model; the reference \
+                 is compiled by `bgc sweep`, so run the sweep through it"
+                    .into(),
+            );
+        }
+        return Ok(None);
+    };
+    if residual.is_empty() {
+        return Err(
+            "--reference / --reference-const: no metric uses the reference; add --metric \
+             rs:OUTPUT for the residual sum of an output against it"
+                .into(),
+        );
+    }
+    let (ia, ib) = (model.info(), b.info());
+    crate::cli::compare::check_common_sets(ia, ib, &args.set)?;
+    let base = parse_overrides(ib, &args.set)?;
+    let mut parameters = Vec::new();
+    let mut errors = Vec::new();
+    for name in &points.names {
+        match ib.parameter_index(name) {
+            Some(i) => parameters.push(i),
+            None => errors.push(format!(
+                "`{name}` is swept but the reference model `{}` has no parameter `{name}`; \
+                 both models run on the same parameters",
+                ib.name
+            )),
+        }
+    }
+    let mut outputs: Vec<(String, usize, usize)> = Vec::new();
+    for m in &residual {
+        if outputs.iter().any(|o| o.0 == m.signal_name) {
+            continue;
+        }
+        match crate::compare::match_outputs(ia, ib, std::slice::from_ref(&m.signal_name)) {
+            Ok(o) => outputs.extend(o),
+            Err(e) => errors.push(format!("--metric {}: {e}", m.column())),
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors.join("\n"));
+    }
+    Ok(Some(point::Reference {
+        model: b,
+        base,
+        parameters,
+        outputs,
+    }))
+}
+
+/// `sweep`: see the module documentation. `reference` is the model the `rs` metrics
+/// compare with (a pair simulator's model B, or the interpreted reference of `bgc
+/// sweep --interpret`).
+pub fn run_sweep(model: &dyn Model, reference: Option<&dyn Model>, args: &SweepArgs) -> ExitCode {
+    let plan = match plan(model, reference, args) {
         Ok(p) => p,
         Err(e) => return usage(&e),
     };
@@ -405,6 +492,7 @@ fn run_points(plan: &Plan, done: usize, quiet: bool) -> Result<(), String> {
     let todo = &plan.indices[done..];
     let total = plan.indices.len();
     let groups = plan.evaluator.model.info().groups.len();
+    let metrics = plan.evaluator.metrics.len();
     let mut points_file = files::Appender::open(&plan.dir.join("points.csv"))?;
     let mut timing_file = files::Appender::open(&plan.dir.join("timing.csv"))?;
     let bar = progress(total, done, quiet);
@@ -429,7 +517,7 @@ fn run_points(plan: &Plan, done: usize, quiet: bool) -> Result<(), String> {
                         let start = Instant::now();
                         let values = &plan.points.values[p];
                         let result = plan.evaluator.evaluate(values);
-                        let line = files::point_line(p, values, groups, &result);
+                        let line = files::point_line(p, values, groups, metrics, &result);
                         if tx
                             .send((n, line, start.elapsed(), result.error.is_some()))
                             .is_err()

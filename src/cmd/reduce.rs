@@ -261,7 +261,10 @@ pub fn run(args: Args) -> ExitCode {
     }
     let k = full.prepare(&overrides);
     let sim_args = with_model_defaults(&args.activity.sim, info, &k);
-    let t_end = sim_args.t_end.unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
+    let t_end = sim_args
+        .solver
+        .t_end
+        .unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
     let window = (
         args.activity.from.unwrap_or(0.0),
         args.activity.to.unwrap_or(t_end),
@@ -399,26 +402,22 @@ fn validate(
     super::compare::run(super::compare::Args {
         file_a: args.file.clone(),
         file_b: out_path.to_path_buf(),
+        interpret: true,
         const_a: args.consts.clone(),
         const_b: vec![],
-        set: sim
-            .set
-            .iter()
-            .filter(|s| !s.split('=').next().unwrap_or("").contains(['.', '[']))
-            .cloned()
-            .collect(),
-        outputs: vec![],
-        json: false,
-        csv: None,
-        run: super::compare::RunArgs {
-            t_end: sim.t_end,
-            method: sim.method,
-            rtol: sim.rtol,
-            atol: sim.atol,
-            dt: sim.dt,
-            max_steps: sim.max_steps,
-            max_step: sim.max_step,
-            init: sim.init,
+        compare: bgc_runtime::cli::compare::CompareArgs {
+            set: sim
+                .set
+                .iter()
+                .filter(|s| !s.split('=').next().unwrap_or("").contains(['.', '[']))
+                .cloned()
+                .collect(),
+            outputs: vec![],
+            json: false,
+            csv: None,
+            label_a: None,
+            label_b: None,
+            solver: sim.solver.clone(),
         },
     })
 }

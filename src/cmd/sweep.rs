@@ -10,10 +10,17 @@
 //!
 //! A `const` given as `--grid` is refused before anything is built: a const is
 //! compile-time, so each value needs a sweep of its own with `--const`.
+//!
+//! With `--metric rs:OUTPUT` the sweep needs a reference model, `--reference-const
+//! N=V` (the swept file with its `--const`s and these) or `--reference B.bg` (with
+//! `--reference-const` as its consts): bgc builds a simulator that holds both models
+//! (cached like any other, [`super::build::pair_simulator`]) and runs its `sweep`, or
+//! with `--interpret` runs both interpreted here.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use bgc_lang::interpret::Interpreter;
 use bgc_lang::parse::ast::{Item, Stmt};
 
 #[derive(clap::Args)]
@@ -62,6 +69,10 @@ pub fn run(args: Args) -> ExitCode {
     }
     let recorded: Vec<String> = std::env::args().collect();
     let recorded = serde_json::to_string(&recorded).unwrap_or_default();
+    let paired = args.sweep.reference.is_some() || !args.sweep.reference_const.is_empty();
+    if paired {
+        return run_with_reference(&args, &file, recorded);
+    }
     if args.interpret {
         let mut sweep = args.sweep.clone();
         sweep.model_file = Some(file.clone());
@@ -73,7 +84,7 @@ pub fn run(args: Args) -> ExitCode {
             "sweep",
             &[],
             Vec::new(),
-            |model| bgc_runtime::sweep::run_sweep(model, &sweep),
+            |model| bgc_runtime::sweep::run_sweep(model, None, &sweep),
         );
     }
     let consts = match super::build::parse_consts(&args.consts) {
@@ -90,15 +101,62 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    let mut command = std::process::Command::new(&bin);
+    exec(sweep_command(&bin, &file, &recorded), &bin)
+}
+
+/// `<bin> sweep ARGS --model-file FILE --recorded-command JSON`: the arguments as
+/// given, without the ones bgc consumed.
+fn sweep_command(bin: &Path, file: &Path, recorded: &str) -> std::process::Command {
+    let mut command = std::process::Command::new(bin);
     command
         .arg("sweep")
-        .args(super::build::forwarded_args(&file))
+        .args(super::build::forwarded_args(file))
         .arg("--model-file")
-        .arg(&file)
+        .arg(file)
         .arg("--recorded-command")
-        .arg(&recorded);
-    exec(command, &bin)
+        .arg(recorded);
+    command
+}
+
+/// A sweep with a reference model (`rs` metrics): the swept model is `FILE` with
+/// `--const`; the reference is `--reference B.bg` with `--reference-const`, or, without
+/// `--reference`, `FILE` with `--const` and then `--reference-const`. Both run in one
+/// process: the pair simulator's `sweep`, or both interpreted.
+fn run_with_reference(args: &Args, file: &Path, recorded: String) -> ExitCode {
+    let a = match super::compare::load(file, &args.consts, "--const") {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let (reference_file, reference_consts) = match &args.sweep.reference {
+        Some(b) => (b.clone(), args.sweep.reference_const.clone()),
+        None => {
+            let mut consts = args.consts.clone();
+            consts.extend(args.sweep.reference_const.iter().cloned());
+            (file.to_path_buf(), consts)
+        }
+    };
+    if let Err(e) = no_const_grids(&reference_file, &args.sweep.grid) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    let b = match super::compare::load(&reference_file, &reference_consts, "--reference-const") {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    if args.interpret {
+        let mut sweep = args.sweep.clone();
+        sweep.model_file = Some(file.to_path_buf());
+        sweep.recorded_command = Some(recorded);
+        let (a, b) = (Interpreter::new(a), Interpreter::new(b));
+        return bgc_runtime::sweep::run_sweep(&a, Some(&b), &sweep);
+    }
+    match super::build::pair_simulator((&a, file), (&b, &reference_file)) {
+        Ok(bin) => exec(sweep_command(&bin, file, &recorded), &bin),
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::from(1)
+        }
+    }
 }
 
 /// Replaces this process by the simulator's (Unix), else runs it and passes its exit

@@ -32,11 +32,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use bgc_runtime::activity::{analyze, AnalysisOptions};
-use bgc_runtime::cli::{self, did_you_mean, InitArg, SimulateArgs};
+use bgc_runtime::cli::{self, did_you_mean};
 use bgc_runtime::doe::svg::{self, Mark};
 use bgc_runtime::doe::zone::{self, AdaptiveOptions, RsmOptions, Zone};
 use bgc_runtime::doe::Factor;
-use bgc_runtime::solve::{simulate, Method};
+use bgc_runtime::solve::simulate;
 use bgc_runtime::Model;
 
 use super::fit::{csv_field, Table};
@@ -73,22 +73,8 @@ pub struct Args {
     /// Set a parameter outside the search, e.g. `--set A=0.05` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
-    /// End time of every run (default: the model's `t_end`, else 10).
-    #[arg(long)]
-    pub t_end: Option<f64>,
-    /// Integration method.
-    #[arg(long, value_enum, default_value_t = Method::Bdf)]
-    pub method: Method,
-    #[arg(long, default_value_t = 1e-6)]
-    pub rtol: f64,
-    #[arg(long, default_value_t = 1e-9)]
-    pub atol: f64,
-    /// Output interval, which also bounds the step (default: t-end / 1000).
-    #[arg(long)]
-    pub dt: Option<f64>,
-    /// Initial state (default: what the model declares).
-    #[arg(long, value_enum)]
-    pub init: Option<InitArg>,
+    #[command(flatten)]
+    pub solver: cli::SolverArgs,
     /// Start of the activity window (default 0).
     #[arg(long)]
     pub from: Option<f64>,
@@ -306,20 +292,7 @@ pub fn model_evaluator<'m>(
         }
         return Err(m);
     }
-    let sim_args = SimulateArgs {
-        set: Vec::new(),
-        t_end: args.t_end,
-        method: args.method,
-        rtol: args.rtol,
-        atol: args.atol,
-        dt: args.dt,
-        every_step: false,
-        max_steps: 10_000_000,
-        max_step: None,
-        init: args.init,
-        columns: Vec::new(),
-        output: None,
-    };
+    let sim_args = args.solver.simulate_args(&[]);
     let (from, to, group) = (args.from, args.to, args.group.clone());
     let analysis = AnalysisOptions {
         threshold: args.threshold.max(0.0),
@@ -334,7 +307,7 @@ pub fn model_evaluator<'m>(
                 }
                 let k = model.prepare(&overrides);
                 let run_args = cli::with_model_defaults(&sim_args, info, &k);
-                let t_end = run_args.t_end.unwrap_or(cli::DEFAULT_END_TIME);
+                let t_end = run_args.solver.t_end.unwrap_or(cli::DEFAULT_END_TIME);
                 let window = (from.unwrap_or(0.0), to.unwrap_or(t_end));
                 let options = cli::solve_options(&run_args, Some(window));
                 let sim = simulate(model, &k, &options).map_err(|e| e.to_string())?;

@@ -40,6 +40,18 @@ pub struct ModelRecord {
     pub fingerprint: String,
 }
 
+/// The reference model of `rs` metrics: `--reference FILE` (else the swept model's
+/// file) with `--reference-const` overrides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceRecord {
+    pub name: String,
+    pub file: Option<String>,
+    pub file_hash: Option<String>,
+    /// `--reference-const` as given.
+    pub consts: Vec<String>,
+    pub fingerprint: String,
+}
+
 /// A `--points` file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointsFileRecord {
@@ -81,6 +93,9 @@ pub struct Description {
     pub solver: SolverRecord,
     /// `KIND:OUTPUT` of every `--metric`.
     pub metrics: Vec<String>,
+    /// The reference model of the residual-sum metrics (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceRecord>,
     /// The swept parameters, in column order.
     pub parameters: Vec<String>,
     /// The model's groups, in column order.
@@ -191,8 +206,15 @@ fn one_line(s: &str) -> String {
     s.replace(['\r', '\n'], " ")
 }
 
-/// The `points.csv` line of point `index`.
-pub fn point_line(index: usize, values: &[f64], groups: usize, r: &PointResult) -> String {
+/// The `points.csv` line of point `index` of a sweep with `groups` groups and
+/// `metrics` metrics (a failed point has empty fields for them).
+pub fn point_line(
+    index: usize,
+    values: &[f64],
+    groups: usize,
+    metrics: usize,
+    r: &PointResult,
+) -> String {
     let mut f: Vec<String> = vec![index.to_string()];
     f.extend(values.iter().map(|v| v.to_string()));
     for g in 0..groups {
@@ -202,10 +224,9 @@ pub fn point_line(index: usize, values: &[f64], groups: usize, r: &PointResult) 
         f.push(res.junction.as_deref().map_or(String::new(), one_line));
         f.push(res.valid.map_or(String::new(), |v| v.to_string()));
     }
-    if r.error.is_none() {
-        f.extend(r.metrics.iter().map(|v| v.to_string()));
-    } else {
-        f.extend(std::iter::repeat_n(String::new(), r.metrics.len()));
+    for m in 0..metrics {
+        let v = r.metrics.get(m).filter(|_| r.error.is_none());
+        f.push(v.map_or(String::new(), |v| v.to_string()));
     }
     f.push(r.steps.map_or(String::new(), |s| s.to_string()));
     f.push(if r.error.is_none() { "ok" } else { "failed" }.into());

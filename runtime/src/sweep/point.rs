@@ -31,6 +31,11 @@ pub enum MetricKind {
     Rms,
     /// `y` at the last sample (`t_end`, or where a run stopped).
     Final,
+    /// The residual sum `integral_0^T |y - y_ref| dt` against the reference model at
+    /// the same point ([`crate::cli::compare::run_pair`], under error control).
+    Rs,
+    /// `rs / integral_0^T |y| dt`.
+    RsNormalised,
 }
 
 impl MetricKind {
@@ -39,9 +44,22 @@ impl MetricKind {
             MetricKind::MaxAbs => "max_abs",
             MetricKind::Rms => "rms",
             MetricKind::Final => "final",
+            MetricKind::Rs => "rs",
+            MetricKind::RsNormalised => "rs_normalised",
         }
     }
-    const ALL: [MetricKind; 3] = [MetricKind::MaxAbs, MetricKind::Rms, MetricKind::Final];
+    const ALL: [MetricKind; 5] = [
+        MetricKind::MaxAbs,
+        MetricKind::Rms,
+        MetricKind::Final,
+        MetricKind::Rs,
+        MetricKind::RsNormalised,
+    ];
+
+    /// A residual sum, computed against the reference model.
+    pub fn is_residual(self) -> bool {
+        matches!(self, MetricKind::Rs | MetricKind::RsNormalised)
+    }
 }
 
 /// Where a metric reads its signal: a state or an output of the model.
@@ -87,6 +105,12 @@ impl Metric {
         };
         let signal = if let Some(i) = info.output_index(name) {
             Signal::Output(i)
+        } else if kind.is_residual() {
+            let names: Vec<&str> = info.outputs.iter().map(String::as_str).collect();
+            return Err(format!(
+                "--metric {text}: {} (a residual sum compares outputs)",
+                crate::cli::unknown("output", name, &names)
+            ));
         } else if let Some(i) = info.state_index(name) {
             Signal::State(i)
         } else {
@@ -122,6 +146,8 @@ impl Metric {
                 }
             }),
             MetricKind::Final => y(n - 1),
+            // Computed from the comparison with the reference, not from this run.
+            MetricKind::Rs | MetricKind::RsNormalised => f64::NAN,
             MetricKind::Rms => {
                 let span = sim.times[n - 1] - sim.times[0];
                 if n == 1 || span <= 0.0 {
@@ -163,6 +189,19 @@ pub struct PointResult {
     pub error: Option<String>,
 }
 
+/// The reference model of a sweep's residual-sum metrics: run at every point with the
+/// same parameters as the swept model.
+pub struct Reference<'a> {
+    pub model: &'a dyn Model,
+    /// `--set` overrides in the reference's parameter order.
+    pub base: Vec<Option<f64>>,
+    /// The swept parameters' indices in the reference, aligned with a point's values.
+    pub parameters: Vec<usize>,
+    /// The compared outputs: `(name, index in the swept model, index in the
+    /// reference)`, each once.
+    pub outputs: Vec<(String, usize, usize)>,
+}
+
 /// Evaluates points of one sweep.
 pub struct Evaluator<'a> {
     pub model: &'a dyn Model,
@@ -175,6 +214,8 @@ pub struct Evaluator<'a> {
     pub to: Option<f64>,
     pub threshold: f64,
     pub metrics: Vec<Metric>,
+    /// Needed when a metric is a residual sum.
+    pub reference: Option<Reference<'a>>,
 }
 
 impl Evaluator<'_> {
@@ -201,7 +242,7 @@ impl Evaluator<'_> {
         }
         let k = self.model.prepare(&overrides);
         let args = with_model_defaults(&self.sim, info, &k);
-        let t_end = args.t_end.unwrap_or(DEFAULT_END_TIME);
+        let t_end = args.solver.t_end.unwrap_or(DEFAULT_END_TIME);
         let window = (self.from.unwrap_or(0.0), self.to.unwrap_or(t_end));
         let options = solve_options(&args, Some(window));
         let sim = match simulate(self.model, &k, &options) {
@@ -229,9 +270,21 @@ impl Evaluator<'_> {
                 valid: g.max_ra.map(|r| r < self.threshold),
             })
             .collect();
+        let comparison = match self.compare(&overrides, values) {
+            Ok(c) => c,
+            Err(e) => return failed(steps, e),
+        };
         let mut metrics = Vec::with_capacity(self.metrics.len());
         for m in &self.metrics {
-            let v = m.compute(&sim);
+            let residual = || {
+                let c = comparison.as_ref()?;
+                c.outputs.iter().find(|o| o.output == m.signal_name)
+            };
+            let v = match m.kind {
+                MetricKind::Rs => residual().map_or(f64::NAN, |o| o.rs),
+                MetricKind::RsNormalised => residual().map_or(f64::NAN, |o| o.rs_normalised),
+                _ => m.compute(&sim),
+            };
             if !v.is_finite() {
                 return failed(steps, format!("metric {} is not finite ({v})", m.column()));
             }
@@ -243,6 +296,40 @@ impl Evaluator<'_> {
             steps,
             error: None,
         }
+    }
+}
+
+impl Evaluator<'_> {
+    /// The comparison with the reference at this point, when a metric needs it:
+    /// `compare` with the point's parameters, through the same function.
+    fn compare(
+        &self,
+        overrides: &[Option<f64>],
+        values: &[f64],
+    ) -> Result<Option<crate::compare::Comparison>, String> {
+        let Some(r) = &self.reference else {
+            return Ok(None);
+        };
+        if !self.metrics.iter().any(|m| m.kind.is_residual()) {
+            return Ok(None);
+        }
+        let mut reference = r.base.clone();
+        for (&p, &v) in r.parameters.iter().zip(values) {
+            reference[p] = Some(v);
+        }
+        let c = crate::cli::compare::run_pair(
+            self.model,
+            overrides,
+            r.model,
+            &reference,
+            &r.outputs,
+            &self.sim.solver,
+        )
+        .map_err(|e| format!("the comparison with the reference: {e}"))?;
+        if let Some(f) = &c.failure {
+            return Err(format!("the comparison with the reference failed: {f}"));
+        }
+        Ok(Some(c))
     }
 }
 
