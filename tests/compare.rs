@@ -11,7 +11,18 @@ use bgc_runtime::solve::{Initial, Method, Output as Sampling, SolveOptions};
 use bgc_runtime::Model;
 use serde_json::Value;
 
+/// `bgc ARGS` with the interpreter (`--interpret` after the subcommand): the checks of
+/// the numbers, which do not depend on the backend, without a compiled simulator per
+/// model; [`bgc_compiled`] runs the default backend.
 fn bgc(args: &[&str]) -> Output {
+    let mut words = args.to_vec();
+    words.insert(1.min(words.len()), "--interpret");
+    bgc_compiled(&words)
+}
+
+/// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
+/// use into the shared target directory, then cached).
+fn bgc_compiled(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bgc"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -314,4 +325,72 @@ fn bad_input_is_named() {
         "{}",
         text(&out.stderr)
     );
+}
+
+/// The default backend: `bgc compare` builds one simulator that holds both trucks and
+/// runs the comparison in it. Its residual sums are the interpreter's to the solver's
+/// tolerance (the generated and interpreted equations agree to 1e-12, so the two
+/// solves differ only by rounding), and the compiled backend refuses bad input before
+/// it builds anything, as the interpreter does.
+#[test]
+fn compiled_and_interpreted_give_the_same_residual_sums_on_the_truck() {
+    let words = [
+        "compare",
+        "models/truck.bg",
+        "models/truck.bg",
+        "--const-b",
+        "n_flex=0",
+        "--outputs",
+        "v_x,pitch,payload_acc",
+        "--t-end",
+        "10",
+        "--rtol",
+        "1e-8",
+        "--atol",
+        "1e-10",
+        "--json",
+    ];
+    let compiled = bgc_compiled(&words);
+    assert_eq!(
+        compiled.status.code(),
+        Some(0),
+        "{}",
+        text(&compiled.stderr)
+    );
+    let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
+    let interpreted = json_ok(&words);
+    assert_eq!(compiled.len(), 3);
+    for (c, i) in compiled.iter().zip(&interpreted) {
+        assert_eq!(c["output"], i["output"]);
+        for name in ["rs", "rs_normalised", "max_abs_diff"] {
+            let (x, y) = (field(c, name), field(i, name));
+            println!("{} {name}: compiled {x:.9e}, interpreted {y:.9e}", c["output"]);
+            assert!(y > 0.0, "the trucks differ: {i}");
+            assert!((x - y).abs() <= 1e-6 * y, "{} {name}: {x} vs {y}", c["output"]);
+        }
+    }
+    // The table names both variants.
+    let mut table = words.to_vec();
+    table.pop();
+    let out = bgc_compiled(&table);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("B: models/truck.bg (n_flex=0) `truck`"),
+        "{stdout}"
+    );
+    // An unknown output is refused before a build, with the same message.
+    let out = bgc_compiled(&[
+        "compare",
+        "models/truck.bg",
+        "models/truck.bg",
+        "--const-b",
+        "n_flex=0",
+        "--outputs",
+        "pitchh",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(err.contains("did you mean `pitch`?"), "{err}");
+    assert!(!err.contains("compiling"), "{err}");
 }

@@ -15,7 +15,18 @@ use bgc_runtime::Model;
 use nalgebra::DMatrix;
 use serde_json::Value;
 
+/// `bgc ARGS` with the interpreter (`--interpret` after the subcommand): the checks of
+/// the numbers, which do not depend on the backend, without a compiled simulator per
+/// model; [`bgc_compiled`] runs the default backend.
 fn bgc(args: &[&str]) -> Output {
+    let mut words = args.to_vec();
+    words.insert(1.min(words.len()), "--interpret");
+    bgc_compiled(&words)
+}
+
+/// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
+/// use into the shared target directory, then cached).
+fn bgc_compiled(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bgc"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -421,4 +432,81 @@ fn bad_operating_points_are_clear_errors() {
     let out = bgc(&["linearize", "tests/textbook/quarter_car.bg"]);
     assert_eq!(out.status.code(), Some(0));
     assert!(text(&out.stdout).contains("the Jacobian is singular: 1 zero mode"));
+}
+
+/// The eigenvalues of every mode, in the order printed.
+fn eigenvalues(modes: &[Value]) -> Vec<(f64, f64)> {
+    modes
+        .iter()
+        .map(|m| {
+            (
+                m["eigenvalue"]["re"].as_f64().unwrap(),
+                m["eigenvalue"]["im"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn assert_same_eigenvalues(compiled: &[(f64, f64)], interpreted: &[(f64, f64)]) {
+    assert_eq!(compiled.len(), interpreted.len());
+    for (c, i) in compiled.iter().zip(interpreted) {
+        let size = (i.0 * i.0 + i.1 * i.1).sqrt().max(1e-9);
+        let d = ((c.0 - i.0).powi(2) + (c.1 - i.1).powi(2)).sqrt();
+        assert!(d <= 1e-9 * size, "compiled {c:?} vs interpreted {i:?}");
+    }
+}
+
+/// The default backend: the compiled simulator linearises with the generated exact
+/// Jacobian, and gives the interpreter's eigenvalues (the two Jacobians agree to
+/// rounding). One model (the beam vehicle), and two variants in one simulator (the
+/// flexible and the rigid truck, `--vs-const`).
+#[test]
+fn compiled_and_interpreted_give_the_same_eigenvalues() {
+    let beam = ["linearize", "models/beam.bg", "--json"];
+    let compiled = bgc_compiled(&beam);
+    assert_eq!(compiled.status.code(), Some(0), "{}", text(&compiled.stderr));
+    let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
+    let interpreted = bgc(&beam);
+    assert_eq!(interpreted.status.code(), Some(0), "{}", text(&interpreted.stderr));
+    let interpreted: Vec<Value> = serde_json::from_slice(&interpreted.stdout).unwrap();
+    assert!(compiled.len() >= 4, "{compiled:?}");
+    assert_same_eigenvalues(&eigenvalues(&compiled), &eigenvalues(&interpreted));
+
+    let trucks = [
+        "linearize",
+        "models/truck.bg",
+        "--vs-const",
+        "n_flex=0",
+        "--set",
+        "m_L=1450",
+        "--json",
+    ];
+    let compiled = bgc_compiled(&trucks);
+    assert_eq!(compiled.status.code(), Some(0), "{}", text(&compiled.stderr));
+    let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
+    let interpreted = bgc(&trucks);
+    assert_eq!(interpreted.status.code(), Some(0), "{}", text(&interpreted.stderr));
+    let interpreted: Vec<Value> = serde_json::from_slice(&interpreted.stdout).unwrap();
+    assert_eq!(compiled.len(), interpreted.len());
+    for side in ["a", "b"] {
+        let pick = |pairs: &[Value]| -> Vec<Value> {
+            pairs
+                .iter()
+                .filter(|p| !p[side].is_null())
+                .map(|p| p[side].clone())
+                .collect()
+        };
+        assert_same_eigenvalues(
+            &eigenvalues(&pick(&compiled)),
+            &eigenvalues(&pick(&interpreted)),
+        );
+    }
+    // The side-by-side table names the variant.
+    let out = bgc_compiled(&trucks[..6]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.starts_with("models/truck.bg: A = as written, B = with n_flex=0"),
+        "{stdout}"
+    );
 }

@@ -595,3 +595,187 @@ fn the_slurm_script_gives_the_unsharded_files() {
         assert!(slurm.join(format!("shard-{i}/points.csv")).is_file());
     }
 }
+
+/// An oscillator whose output `y` is its position plus the const `c`: a variant with
+/// `--reference-const c=V` differs from it by exactly `V` in `y` and not at all in
+/// `velocity`.
+const SHIFTED_OSCILLATOR: &str = "const c = 0;
+model oscillator {
+    param m = 1 [kg];
+    param k = 100 [N/m];
+    param F = 1 [N];
+    Se force = F * sin(7 * t);
+    1 v;
+    I mass = m;
+    C spring = 1 / k;
+    R damper = 2;
+    force -> v;
+    v -> mass;
+    v -> spring;
+    v -> damper;
+    output y = spring.q + c;
+    output velocity = mass.f;
+}
+";
+
+fn field(row: &std::collections::HashMap<String, String>, column: &str) -> f64 {
+    row.get(column)
+        .unwrap_or_else(|| panic!("no column `{column}` in {row:?}"))
+        .parse()
+        .unwrap_or_else(|e| panic!("{column}: {e}"))
+}
+
+/// Residual sums with known answers: a model against itself is 0 at every point
+/// (the same file as `--reference`); an output shifted by the constant 0.125 is 0.125
+/// times the run's length, whatever the swept force, and the unshifted output is 0.
+#[test]
+fn residual_sums_in_a_sweep_have_their_known_answers() {
+    let dir = temp_dir("rs-known");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("oscillator.bg");
+    std::fs::write(&file, SHIFTED_OSCILLATOR).unwrap();
+    let file = file.to_str().unwrap();
+    let run = |reference: &[&str], out: &Path| {
+        let mut w = vec!["sweep", file, "--interpret", "--quiet"];
+        w.extend_from_slice(reference);
+        w.extend([
+            "--grid",
+            "F=0.5,1,2",
+            "--metric",
+            "rs:y",
+            "--metric",
+            "rs:velocity",
+            "--t-end",
+            "2.5",
+        ]);
+        let d = out.to_str().unwrap().to_string();
+        w.extend(["-o", &d]);
+        let o = bgc(&w);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+        rows(out)
+    };
+    let itself = run(&["--reference", file], &dir.join("itself"));
+    assert_eq!(itself.len(), 3);
+    for r in &itself {
+        for c in ["rs:y", "rs_normalised:y", "rs:velocity", "rs_normalised:velocity"] {
+            assert_eq!(field(r, c), 0.0, "{c}: {r:?}");
+        }
+    }
+    let shifted = run(&["--reference-const", "c=0.125"], &dir.join("shifted"));
+    for r in &shifted {
+        let rs = field(r, "rs:y");
+        assert!((rs - 0.125 * 2.5).abs() < 1e-12, "{rs}: {r:?}");
+        assert_eq!(field(r, "rs:velocity"), 0.0);
+        assert!(field(r, "rs_normalised:y") > 0.0);
+    }
+    let record: serde_json::Value =
+        serde_json::from_str(&read(dir.join("shifted").join("sweep.json"))).unwrap();
+    let reference = &record["description"]["reference"];
+    assert_eq!(reference["consts"][0], "c=0.125", "{record}");
+    assert_eq!(reference["name"], "oscillator");
+    // No reference for an rs metric, a reference no metric uses, a swept parameter the
+    // reference lacks: usage errors that say what to do.
+    let (code, err) = sweep_error(&["--grid", "m_L=50,100", "--metric", "rs:v_F"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("needs a reference model"), "{err}");
+    assert!(err.contains("--reference-const"), "{err}");
+    let (code, err) = sweep_error(&["--grid", "m_L=50,100", "--reference-const", "n_flex=1"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("no metric uses the reference"), "{err}");
+    let bare = dir.join("bare.bg");
+    std::fs::write(
+        &bare,
+        SHIFTED_OSCILLATOR.replace("    param F = 1 [N];\n", "").replace("F *", "1 *"),
+    )
+    .unwrap();
+    let o = bgc(&[
+        "sweep",
+        file,
+        "--interpret",
+        "--reference",
+        bare.to_str().unwrap(),
+        "--grid",
+        "F=1,2",
+        "--metric",
+        "rs:y",
+        "-o",
+        dir.join("bare-out").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("the reference model `oscillator` has no parameter `F`"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+/// `bgc sweep --reference-const n_flex=0 --metric rs:...` on the compiled backend (the
+/// simulator that holds both trucks) gives at every point the residual sums `bgc
+/// compare` gives at that point.
+#[test]
+fn residual_sums_in_a_sweep_equal_bgc_compare_at_the_same_points() {
+    let dir = temp_dir("rs-truck");
+    let d = dir.to_str().unwrap().to_string();
+    let common = ["--t-end", "4", "--rtol", "1e-7", "--set", "A=0.05"];
+    let mut words = vec![
+        "sweep",
+        "models/truck.bg",
+        "--quiet",
+        "--reference-const",
+        "n_flex=0",
+        "--grid",
+        "m_L=650,1450",
+        "--grid",
+        "lambda=4.5",
+        "--metric",
+        "rs:pitch",
+        "--metric",
+        "rs:v_x",
+        "-o",
+        &d,
+    ];
+    words.extend_from_slice(&common);
+    let out = bgc_compiled(&words);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let points = rows(&dir);
+    assert_eq!(points.len(), 2);
+    for p in &points {
+        let (m_l, lambda) = (p["m_L"].clone(), p["lambda"].clone());
+        let (set_m, set_l) = (format!("m_L={m_l}"), format!("lambda={lambda}"));
+        let mut w = vec![
+            "compare",
+            "models/truck.bg",
+            "models/truck.bg",
+            "--const-b",
+            "n_flex=0",
+            "--outputs",
+            "pitch,v_x",
+            "--set",
+            &set_m,
+            "--set",
+            &set_l,
+            "--json",
+        ];
+        w.extend_from_slice(&common);
+        let c = bgc_compiled(&w);
+        assert_eq!(c.status.code(), Some(0), "{}", text(&c.stderr));
+        let c: Vec<serde_json::Value> = serde_json::from_slice(&c.stdout).unwrap();
+        for o in &c {
+            let name = o["output"].as_str().unwrap();
+            for (kind, key) in [("rs", "rs"), ("rs_normalised", "rs_normalised")] {
+                let swept = field(p, &format!("{kind}:{name}"));
+                let compared = o[key].as_f64().unwrap();
+                assert!(compared > 0.0, "{o}");
+                assert!(
+                    (swept - compared).abs() <= 1e-12 * compared,
+                    "{kind}:{name} at m_L = {m_l}: sweep {swept} vs compare {compared}"
+                );
+            }
+        }
+        assert!(p["flexible.max_ra"].parse::<f64>().unwrap() > 0.0);
+    }
+}
+
+fn bgc_compiled(args: &[&str]) -> Output {
+    bgc(args)
+}

@@ -6,7 +6,10 @@
 //!   its own `[workspace]`, the workspace's `Cargo.lock` when there is one, so the
 //!   versions are the ones bgc was tested with), `src/model.rs` (the generated model)
 //!   and `src/main.rs` (`bgc_runtime::cli::main(&model::MODEL)`), so the binary speaks
-//!   the same `simulate` / `activity` flags as `bgc`.
+//!   the same `simulate` / `activity` flags as `bgc`. A simulator of two models
+//!   ([`pair_simulator`], for `bgc compare` and the like) has `src/model_a.rs`,
+//!   `src/model_b.rs` and `bgc_runtime::cli::main_pair`; model B's path is recorded
+//!   as `package.metadata.bgc.model_b.source`, escaped like A's.
 //! - Every model is compiled with one shared target directory (`$BGC_TARGET_DIR`, else
 //!   `target/bgc-models` of the bgc workspace), so the runtime is compiled once.
 //! - The binary is named `<model>-<hash>` after a content hash of the generated code,
