@@ -5,20 +5,26 @@
 # each point's flexible-group max RA, and the Spearman rank correlation between max RA
 # and each residual sum (the thesis's claim: RS grows with max RA).
 #
-#   studies/table_5_5.sh            # writes studies/results/table_5_5.{csv,md}
+#   studies/table_5_5.sh                  # writes studies/results/table_5_5.{csv,md}
+#   INTERPRET=1 studies/table_5_5.sh      # the same with the interpreter
 #
-# Per point: `bgc activity models/truck.bg --interpret --json` (the `flexible` group's
-# max_ra) and `bgc compare models/truck.bg models/truck.bg --const-b n_flex=0 --outputs
-# v_x,pitch,payload_acc --json` (RS under the solver's error control, 60 s). The raw JSON
-# of every run is kept under studies/results/table_5_5/. Needs python3 for the tables.
-# Environment: BGC (the bgc binary; built if absent), OUT (results directory), RTOL.
+# One command: `bgc sweep models/truck.bg --points P1-P9 --reference-const n_flex=0
+# --metric rs:v_x --metric rs:pitch --metric rs:payload_acc`: per point the flexible
+# truck's activity (the `flexible` group's max RA) and the residual sums against the
+# rigid truck (RS under the solver's error control, 60 s, the numbers `bgc compare`
+# prints at that point), both trucks in one compiled simulator (with INTERPRET=1 both
+# interpreted). The sweep folder is kept under studies/results/table_5_5/. Needs
+# python3 for the tables. Environment: BGC (the bgc binary; built if absent), OUT
+# (results directory), RTOL, INTERPRET.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BGC=${BGC:-target/release/bgc}
 if [ ! -x "$BGC" ]; then cargo build --release -q -p bgc; fi
 OUT=${OUT:-studies/results}
 RTOL=${RTOL:-1e-6}
-mkdir -p "$OUT/table_5_5"
+BACKEND=()
+if [ -n "${INTERPRET:-}" ]; then BACKEND=(--interpret); fi
+mkdir -p "$OUT"
 
 # name lambda m_L (the thesis's Table 5.5; A = 0.05 m at every point)
 POINTS="P1 18.5 650
@@ -31,15 +37,13 @@ P7 6.5 1250
 P8 4.5 1350
 P9 2.5 1450"
 
-while read -r name lambda m_l; do
-    sets=(--set A=0.05 --set "lambda=$lambda" --set "m_L=$m_l")
-    echo "$name: lambda = $lambda m, m_L = $m_l kg" >&2
-    "$BGC" activity models/truck.bg --interpret "${sets[@]}" --rtol "$RTOL" --json \
-        > "$OUT/table_5_5/$name.activity.json"
-    "$BGC" compare models/truck.bg models/truck.bg --const-b n_flex=0 "${sets[@]}" \
-        --outputs v_x,pitch,payload_acc --rtol "$RTOL" --json \
-        > "$OUT/table_5_5/$name.compare.json"
-done <<< "$POINTS"
+points_csv="$OUT/table_5_5_points.csv"
+{ echo "lambda,m_L"; while read -r _ lambda m_l; do echo "$lambda,$m_l"; done <<< "$POINTS"; } \
+    > "$points_csv"
+rm -rf "$OUT/table_5_5"
+"$BGC" sweep models/truck.bg "${BACKEND[@]}" --points "$points_csv" --set A=0.05 \
+    --reference-const n_flex=0 --metric rs:v_x --metric rs:pitch --metric rs:payload_acc \
+    --rtol "$RTOL" --quiet -o "$OUT/table_5_5"
 
 python3 - "$OUT" "$POINTS" <<'PY'
 import json, sys
@@ -52,14 +56,15 @@ thesis = {
     "P7": (0.53, 10.5, 1.2, 1744), "P8": (1, 151.3, 1.8, 3634),
     "P9": (0.15, 11.6, 0.62, 961),
 }
+import csv
+swept = list(csv.DictReader(open(f"{out}/table_5_5/points.csv")))
 rows = []
-for name, lam, m_l in points:
-    act = json.load(open(f"{out}/table_5_5/{name}.activity.json"))
-    group = next(g for g in act["groups"] if g["group"] == "flexible")
-    cmp = {o["output"]: o for o in json.load(open(f"{out}/table_5_5/{name}.compare.json"))}
-    rows.append((name, float(lam), float(m_l), group["max_ra"],
-                 cmp["v_x"]["rs"], cmp["pitch"]["rs"], cmp["payload_acc"]["rs"],
-                 cmp["payload_acc"]["rs_normalised"]))
+for (name, lam, m_l), p in zip(points, swept):
+    assert p["status"] == "ok", f"{name}: {p['error']}"
+    assert float(p["lambda"]) == float(lam) and float(p["m_L"]) == float(m_l)
+    rows.append((name, float(lam), float(m_l), float(p["flexible.max_ra"]),
+                 float(p["rs:v_x"]), float(p["rs:pitch"]), float(p["rs:payload_acc"]),
+                 float(p["rs_normalised:payload_acc"])))
 
 def ranks(v):
     order = sorted(range(len(v)), key=lambda i: v[i])

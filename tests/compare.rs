@@ -11,12 +11,15 @@ use bgc_runtime::solve::{Initial, Method, Output as Sampling, SolveOptions};
 use bgc_runtime::Model;
 use serde_json::Value;
 
-/// `bgc ARGS` with the interpreter (`--interpret` after the subcommand): the checks of
+/// `bgc ARGS`, `compare` and `linearize` with the interpreter (`--interpret` after the
+/// subcommand): the checks of
 /// the numbers, which do not depend on the backend, without a compiled simulator per
 /// model; [`bgc_compiled`] runs the default backend.
 fn bgc(args: &[&str]) -> Output {
     let mut words = args.to_vec();
-    words.insert(1.min(words.len()), "--interpret");
+    if matches!(words.first(), Some(&"compare") | Some(&"linearize")) {
+        words.insert(1, "--interpret");
+    }
     bgc_compiled(&words)
 }
 
@@ -364,9 +367,16 @@ fn compiled_and_interpreted_give_the_same_residual_sums_on_the_truck() {
         assert_eq!(c["output"], i["output"]);
         for name in ["rs", "rs_normalised", "max_abs_diff"] {
             let (x, y) = (field(c, name), field(i, name));
-            println!("{} {name}: compiled {x:.9e}, interpreted {y:.9e}", c["output"]);
+            println!(
+                "{} {name}: compiled {x:.9e}, interpreted {y:.9e}",
+                c["output"]
+            );
             assert!(y > 0.0, "the trucks differ: {i}");
-            assert!((x - y).abs() <= 1e-6 * y, "{} {name}: {x} vs {y}", c["output"]);
+            assert!(
+                (x - y).abs() <= 1e-6 * y,
+                "{} {name}: {x} vs {y}",
+                c["output"]
+            );
         }
     }
     // The table names both variants.

@@ -15,12 +15,15 @@ use bgc_runtime::Model;
 use nalgebra::DMatrix;
 use serde_json::Value;
 
-/// `bgc ARGS` with the interpreter (`--interpret` after the subcommand): the checks of
+/// `bgc ARGS`, `compare` and `linearize` with the interpreter (`--interpret` after the
+/// subcommand): the checks of
 /// the numbers, which do not depend on the backend, without a compiled simulator per
 /// model; [`bgc_compiled`] runs the default backend.
 fn bgc(args: &[&str]) -> Output {
     let mut words = args.to_vec();
-    words.insert(1.min(words.len()), "--interpret");
+    if matches!(words.first(), Some(&"compare") | Some(&"linearize")) {
+        words.insert(1, "--interpret");
+    }
     bgc_compiled(&words)
 }
 
@@ -464,10 +467,20 @@ fn assert_same_eigenvalues(compiled: &[(f64, f64)], interpreted: &[(f64, f64)]) 
 fn compiled_and_interpreted_give_the_same_eigenvalues() {
     let beam = ["linearize", "models/beam.bg", "--json"];
     let compiled = bgc_compiled(&beam);
-    assert_eq!(compiled.status.code(), Some(0), "{}", text(&compiled.stderr));
+    assert_eq!(
+        compiled.status.code(),
+        Some(0),
+        "{}",
+        text(&compiled.stderr)
+    );
     let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
     let interpreted = bgc(&beam);
-    assert_eq!(interpreted.status.code(), Some(0), "{}", text(&interpreted.stderr));
+    assert_eq!(
+        interpreted.status.code(),
+        Some(0),
+        "{}",
+        text(&interpreted.stderr)
+    );
     let interpreted: Vec<Value> = serde_json::from_slice(&interpreted.stdout).unwrap();
     assert!(compiled.len() >= 4, "{compiled:?}");
     assert_same_eigenvalues(&eigenvalues(&compiled), &eigenvalues(&interpreted));
@@ -482,10 +495,20 @@ fn compiled_and_interpreted_give_the_same_eigenvalues() {
         "--json",
     ];
     let compiled = bgc_compiled(&trucks);
-    assert_eq!(compiled.status.code(), Some(0), "{}", text(&compiled.stderr));
+    assert_eq!(
+        compiled.status.code(),
+        Some(0),
+        "{}",
+        text(&compiled.stderr)
+    );
     let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
     let interpreted = bgc(&trucks);
-    assert_eq!(interpreted.status.code(), Some(0), "{}", text(&interpreted.stderr));
+    assert_eq!(
+        interpreted.status.code(),
+        Some(0),
+        "{}",
+        text(&interpreted.stderr)
+    );
     let interpreted: Vec<Value> = serde_json::from_slice(&interpreted.stdout).unwrap();
     assert_eq!(compiled.len(), interpreted.len());
     for side in ["a", "b"] {

@@ -657,7 +657,12 @@ fn residual_sums_in_a_sweep_have_their_known_answers() {
     let itself = run(&["--reference", file], &dir.join("itself"));
     assert_eq!(itself.len(), 3);
     for r in &itself {
-        for c in ["rs:y", "rs_normalised:y", "rs:velocity", "rs_normalised:velocity"] {
+        for c in [
+            "rs:y",
+            "rs_normalised:y",
+            "rs:velocity",
+            "rs_normalised:velocity",
+        ] {
             assert_eq!(field(r, c), 0.0, "{c}: {r:?}");
         }
     }
@@ -685,7 +690,9 @@ fn residual_sums_in_a_sweep_have_their_known_answers() {
     let bare = dir.join("bare.bg");
     std::fs::write(
         &bare,
-        SHIFTED_OSCILLATOR.replace("    param F = 1 [N];\n", "").replace("F *", "1 *"),
+        SHIFTED_OSCILLATOR
+            .replace("    param F = 1 [N];\n", "")
+            .replace("F *", "1 *"),
     )
     .unwrap();
     let o = bgc(&[
@@ -716,7 +723,16 @@ fn residual_sums_in_a_sweep_have_their_known_answers() {
 fn residual_sums_in_a_sweep_equal_bgc_compare_at_the_same_points() {
     let dir = temp_dir("rs-truck");
     let d = dir.to_str().unwrap().to_string();
-    let common = ["--t-end", "4", "--rtol", "1e-7", "--set", "A=0.05"];
+    let common = [
+        "--t-end",
+        "4",
+        "--rtol",
+        "1e-7",
+        "--set",
+        "A=0.05",
+        "--set",
+        "lambda=4.5",
+    ];
     let mut words = vec![
         "sweep",
         "models/truck.bg",
@@ -725,8 +741,6 @@ fn residual_sums_in_a_sweep_equal_bgc_compare_at_the_same_points() {
         "n_flex=0",
         "--grid",
         "m_L=650,1450",
-        "--grid",
-        "lambda=4.5",
         "--metric",
         "rs:pitch",
         "--metric",
@@ -735,13 +749,13 @@ fn residual_sums_in_a_sweep_equal_bgc_compare_at_the_same_points() {
         &d,
     ];
     words.extend_from_slice(&common);
-    let out = bgc_compiled(&words);
+    let out = bgc(&words);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let points = rows(&dir);
     assert_eq!(points.len(), 2);
     for p in &points {
-        let (m_l, lambda) = (p["m_L"].clone(), p["lambda"].clone());
-        let (set_m, set_l) = (format!("m_L={m_l}"), format!("lambda={lambda}"));
+        let m_l = p["m_L"].clone();
+        let set_m = format!("m_L={m_l}");
         let mut w = vec![
             "compare",
             "models/truck.bg",
@@ -752,12 +766,10 @@ fn residual_sums_in_a_sweep_equal_bgc_compare_at_the_same_points() {
             "pitch,v_x",
             "--set",
             &set_m,
-            "--set",
-            &set_l,
             "--json",
         ];
         w.extend_from_slice(&common);
-        let c = bgc_compiled(&w);
+        let c = bgc(&w);
         assert_eq!(c.status.code(), Some(0), "{}", text(&c.stderr));
         let c: Vec<serde_json::Value> = serde_json::from_slice(&c.stdout).unwrap();
         for o in &c {
@@ -774,8 +786,4 @@ fn residual_sums_in_a_sweep_equal_bgc_compare_at_the_same_points() {
         }
         assert!(p["flexible.max_ra"].parse::<f64>().unwrap() > 0.0);
     }
-}
-
-fn bgc_compiled(args: &[&str]) -> Output {
-    bgc(args)
 }

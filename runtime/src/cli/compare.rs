@@ -278,3 +278,87 @@ pub fn variant_label(file: &Path, consts: &[String]) -> String {
         format!("{} ({})", file.display(), consts.join(", "))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Words {
+        #[command(flatten)]
+        compare: CompareArgs,
+    }
+
+    fn parse(words: &[OsString]) -> CompareArgs {
+        Words::try_parse_from(std::iter::once(OsString::from("x")).chain(words.iter().cloned()))
+            .map_err(|e| e.to_string())
+            .unwrap()
+            .compare
+    }
+
+    /// What bgc parsed is what the pair simulator parses from the printed words.
+    #[test]
+    fn parsed_options_print_back_to_the_same_options() {
+        let words: Vec<OsString> = [
+            "--set",
+            "m_L=1450",
+            "--outputs",
+            "v_x,pitch",
+            "--json",
+            "--csv",
+            "both.csv",
+            "--label-b",
+            "models/truck.bg (n_flex=0)",
+            "--t-end",
+            "0.30000000000000004",
+            "--method",
+            "tsit45",
+            "--init",
+            "equilibrium",
+        ]
+        .iter()
+        .map(OsString::from)
+        .collect();
+        let first = parse(&words);
+        assert_eq!(first.outputs, ["v_x", "pitch"]);
+        assert_eq!(first.solver.t_end, Some(0.30000000000000004));
+        let again = parse(&first.to_args());
+        assert_eq!(
+            CompareArgs {
+                set: first.set.clone(),
+                ..again.clone()
+            },
+            first
+        );
+        assert_eq!(again.set, ["m_L=1450.0"]);
+        let defaults = parse(&[]);
+        assert_eq!(parse(&defaults.to_args()), defaults);
+        assert_eq!(defaults.solver, SolverArgs::default());
+    }
+
+    #[test]
+    fn a_set_name_only_one_model_has_is_named() {
+        let param = |name: &str| crate::ParameterInfo {
+            name: name.into(),
+            default: 1.0,
+            unit: None,
+        };
+        let a = ModelInfo {
+            name: "full".into(),
+            parameters: vec![param("m"), param("k_flex")],
+            ..ModelInfo::default()
+        };
+        let b = ModelInfo {
+            name: "rigid".into(),
+            parameters: vec![param("m")],
+            ..ModelInfo::default()
+        };
+        assert!(check_common_sets(&a, &b, &["m=2".into()]).is_ok());
+        let e = check_common_sets(&a, &b, &["k_flex=2".into()]).unwrap_err();
+        assert!(
+            e.contains("only model A has the parameter `k_flex`, model B (`rigid`) does not"),
+            "{e}"
+        );
+    }
+}

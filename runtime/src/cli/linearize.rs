@@ -340,3 +340,63 @@ fn write_matrices(dir: &Path, suffix: &str, l: &Linearized) -> std::io::Result<(
     let outputs: Vec<&str> = info.outputs.iter().map(String::as_str).collect();
     write("C", "C", &outputs, &c)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Words {
+        #[command(flatten)]
+        linearize: LinearizeArgs,
+    }
+
+    fn parse(words: &[OsString]) -> LinearizeArgs {
+        Words::try_parse_from(std::iter::once(OsString::from("x")).chain(words.iter().cloned()))
+            .map_err(|e| e.to_string())
+            .unwrap()
+            .linearize
+    }
+
+    /// What bgc parsed is what the simulator parses from the printed words.
+    #[test]
+    fn parsed_options_print_back_to_the_same_options() {
+        for words in [
+            vec![
+                "--at",
+                "equilibrium",
+                "--set",
+                "m_L=1",
+                "--json",
+                "--label",
+                "a b.bg",
+            ],
+            vec![
+                "--at-time",
+                "2.5",
+                "--matrices",
+                "out",
+                "--label-a",
+                "as written",
+                "--label-b",
+                "n_flex=0",
+                "--rtol",
+                "1e-9",
+            ],
+        ] {
+            let words: Vec<OsString> = words.iter().map(OsString::from).collect();
+            let first = parse(&words);
+            let again = parse(&first.to_args());
+            assert_eq!(
+                LinearizeArgs {
+                    set: first.set.clone(),
+                    ..again.clone()
+                },
+                first
+            );
+        }
+        let defaults = parse(&[]);
+        assert_eq!(parse(&defaults.to_args()), defaults);
+    }
+}
