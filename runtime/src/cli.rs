@@ -24,6 +24,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::activity::{analyze, AnalysisOptions};
 use crate::model::{InitialCondition, Model, ModelInfo};
+use crate::suggest::closest;
 use crate::solve::{simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions};
 
 /// How the run starts.
@@ -651,7 +652,7 @@ fn setup_error(e: &SolveError) -> ExitCode {
 /// "unknown parameter `x` (did you mean `y`?); valid: a, b, c".
 pub(crate) fn unknown(what: &str, name: &str, valid: &[&str]) -> String {
     let mut m = format!("unknown {what} `{name}`");
-    if let Some(s) = did_you_mean(name, valid) {
+    if let Some(s) = closest(name, valid.iter().copied()) {
         m.push_str(&format!(" (did you mean `{s}`?)"));
     }
     if valid.is_empty() {
@@ -660,37 +661,6 @@ pub(crate) fn unknown(what: &str, name: &str, valid: &[&str]) -> String {
         m.push_str(&format!("; valid {what}s: {}", valid.join(", ")));
     }
     m
-}
-
-/// The closest valid name, if it is close enough to be a likely typo.
-pub fn did_you_mean<'a>(name: &str, valid: &[&'a str]) -> Option<&'a str> {
-    let lower = name.to_lowercase();
-    valid
-        .iter()
-        .map(|v| (edit_distance(&lower, &v.to_lowercase()), *v))
-        .filter(|(d, v)| *d <= (v.chars().count().max(name.chars().count()) / 3).max(1))
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, v)| v)
-}
-
-/// Levenshtein distance in characters.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diag = row[0];
-        row[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let above = row[j + 1];
-            row[j + 1] = if ca == *cb {
-                diag
-            } else {
-                1 + diag.min(above).min(row[j])
-            };
-            diag = above;
-        }
-    }
-    row[b.len()]
 }
 
 #[cfg(test)]
@@ -880,19 +850,4 @@ mod tests {
             .contains("not a finite number"));
     }
 
-    #[test]
-    fn edit_distance_counts_insertions_deletions_substitutions() {
-        assert_eq!(edit_distance("kitten", "sitting"), 3);
-        assert_eq!(edit_distance("", "abc"), 3);
-        assert_eq!(edit_distance("front.k", "front.k"), 0);
-        assert_eq!(edit_distance("m_s", "m_L"), 1);
-    }
-
-    #[test]
-    fn suggestions_only_for_likely_typos() {
-        let valid = ["front.k_s", "rear.k_s", "m_L", "lambda"];
-        assert_eq!(did_you_mean("front.ks", &valid), Some("front.k_s"));
-        assert_eq!(did_you_mean("Lambda", &valid), Some("lambda"));
-        assert_eq!(did_you_mean("zzzzzz", &valid), None);
-    }
 }

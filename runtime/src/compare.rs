@@ -35,7 +35,7 @@ use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
-use crate::cli::did_you_mean;
+use crate::suggest::closest;
 use crate::model::{
     BondInfo, ElementInfo, ElementKind, InitialCondition, Model, ModelInfo, StateInfo,
 };
@@ -117,7 +117,7 @@ pub fn match_outputs(
             if index.is_none() {
                 let valid: Vec<&str> = info.outputs.iter().map(String::as_str).collect();
                 let mut m = format!("model {which} (`{}`) has no output `{name}`", info.name);
-                if let Some(s) = did_you_mean(name, &valid) {
+                if let Some(s) = closest(name, valid.iter().copied()) {
                     m.push_str(&format!(" (did you mean `{s}`?)"));
                 }
                 m.push_str(&format!("; its outputs: {}", list(&info.outputs)));

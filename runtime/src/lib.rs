@@ -16,6 +16,7 @@
 //! - [`compare`]: residual sums of two models' outputs, integrated in one solve.
 //! - [`linearize`]: linearisation about an operating point, modes, frequencies.
 //! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
+//! - [`suggest`]: "did you mean", for the compiler's and the simulator's messages.
 //!
 //! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
 //! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`]
@@ -40,6 +41,7 @@ pub mod model;
 pub mod scalar;
 #[cfg(feature = "solver")]
 pub mod solve;
+pub mod suggest;
 #[cfg(feature = "cli")]
 pub mod sweep;
 

@@ -7,10 +7,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use bgc_runtime::cli::{
-    did_you_mean, main_with_args, parse_overrides, run_activity, run_simulate, solve_options,
+    main_with_args, parse_overrides, run_activity, run_simulate, solve_options,
     ActivityArgs, SimulateArgs,
 };
 use bgc_runtime::solve::{Initial, Method, Output};
+use bgc_runtime::suggest::closest;
 use bgc_runtime::Model;
 use clap::Parser;
 use solve_models::*;
@@ -149,7 +150,7 @@ fn unknown_names_are_usage_errors_with_suggestions() {
         vec![None, None, Some(5.0), None]
     );
     assert_eq!(
-        did_you_mean("sprng.q", &["mass.p", "spring.q"]),
+        closest("sprng.q", ["mass.p", "spring.q"]),
         Some("spring.q")
     );
 

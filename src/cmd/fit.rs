@@ -20,7 +20,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use bgc_runtime::cli::did_you_mean;
+use bgc_runtime::suggest::closest;
 use bgc_runtime::doe::contour;
 use bgc_runtime::doe::fit::{self, Fit, SurfaceModel};
 use bgc_runtime::doe::Factor;
@@ -104,7 +104,7 @@ impl Table {
         self.header.iter().position(|h| h == name).ok_or_else(|| {
             let names: Vec<&str> = self.header.iter().map(String::as_str).collect();
             let mut m = format!("{}: no {what} column `{name}`", self.path.display());
-            if let Some(s) = did_you_mean(name, &names) {
+            if let Some(s) = closest(name, names.iter().copied()) {
                 let _ = write!(m, " (did you mean `{s}`?)");
             }
             let _ = write!(m, "; the columns are: {}", names.join(", "));

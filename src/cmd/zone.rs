@@ -32,7 +32,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use bgc_runtime::activity::{analyze, AnalysisOptions};
-use bgc_runtime::cli::{self, did_you_mean, InitArg, SimulateArgs};
+use bgc_runtime::cli::{self, InitArg, SimulateArgs};
+use bgc_runtime::suggest::closest;
 use bgc_runtime::doe::svg::{self, Mark};
 use bgc_runtime::doe::zone::{self, AdaptiveOptions, RsmOptions, Zone};
 use bgc_runtime::doe::Factor;
@@ -296,7 +297,7 @@ pub fn model_evaluator<'m>(
     if !info.groups.iter().any(|g| g.name == args.group) {
         let valid: Vec<&str> = info.groups.iter().map(|g| g.name.as_str()).collect();
         let mut m = format!("unknown group `{}`", args.group);
-        if let Some(s) = did_you_mean(&args.group, &valid) {
+        if let Some(s) = closest(&args.group, valid.iter().copied()) {
             let _ = write!(m, " (did you mean `{s}`?)");
         }
         if valid.is_empty() {

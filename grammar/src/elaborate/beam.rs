@@ -8,7 +8,7 @@ use super::elab::{
     El, Entity, LawSrc, Member, PBond, PElement, PGroup, PParam, ScopeId, ScopeKind, Src,
 };
 use super::graph::*;
-use super::suggest::did_you_mean;
+use bgc_runtime::suggest::did_you_mean;
 use crate::diagnostic::{Diagnostic, Span};
 use crate::expr::{BinOp, Expr, Func};
 use crate::parse::ast;

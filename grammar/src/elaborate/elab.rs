@@ -12,7 +12,7 @@ mod names;
 mod resolve;
 
 use super::graph::*;
-use super::suggest::did_you_mean;
+use bgc_runtime::suggest::did_you_mean;
 use super::table::parse_csv;
 use crate::diagnostic::{has_errors, Diagnostic, FileId, Sources, Span};
 use crate::expr::{semantics, Expr, Func};

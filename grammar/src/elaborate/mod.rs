@@ -19,7 +19,6 @@ mod beam;
 pub mod dump;
 mod elab;
 pub mod graph;
-pub mod suggest;
 mod table;
 mod valid;
 

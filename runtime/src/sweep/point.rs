@@ -16,10 +16,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::activity::{analyze, AnalysisOptions};
 use crate::cli::{
-    did_you_mean, solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME,
+    solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME,
 };
 use crate::model::{Model, ModelInfo};
 use crate::solve::{simulate, Simulation};
+use crate::suggest::closest;
 
 /// What a metric computes from one output's samples over the run `[0, t_end]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -79,7 +80,7 @@ impl Metric {
         let (kind, name) = (kind.trim(), name.trim());
         let Some(kind) = MetricKind::ALL.into_iter().find(|k| k.name() == kind) else {
             let mut m = format!("--metric {text}: unknown metric `{kind}`");
-            if let Some(s) = did_you_mean(kind, &kinds) {
+            if let Some(s) = closest(kind, kinds.iter().copied()) {
                 m.push_str(&format!(" (did you mean `{s}`?)"));
             }
             m.push_str(&format!("; valid metrics: {}", kinds.join(", ")));
