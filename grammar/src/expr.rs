@@ -4,8 +4,9 @@
 //! ([`crate::elaborate::Quantity`]) or the variables of the equation IR
 //! ([`crate::equations::Leaf`]). The operators and functions are the same throughout,
 //! so printing, folding and evaluation are written once: the meaning of every operator
-//! and function in [`semantics`].
+//! and function in [`semantics`], the one printer (`.bg` syntax) in [`print`].
 
+pub mod print;
 pub mod semantics;
 
 use serde::{Deserialize, Serialize};

@@ -13,7 +13,8 @@
 //!   parameter default) would need one is an error naming it.
 
 use crate::elaborate::graph::*;
-use crate::expr::{BinOp, Expr, UNARY_PRECEDENCE};
+use crate::expr::print::{self, number, print};
+use crate::expr::{BinOp, Expr};
 use std::cell::RefCell;
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
@@ -453,15 +454,6 @@ impl Names {
     }
 }
 
-fn num(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e15).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
 fn quantity(g: &Graph, n: &Names, own: Option<&Element>, q: &Quantity) -> String {
     let bond_var = |b: usize, effort: bool| -> String {
         let v = if effort { "e" } else { "f" };
@@ -517,78 +509,13 @@ fn quantity(g: &Graph, n: &Names, own: Option<&Element>, q: &Quantity) -> String
 }
 
 fn expr(g: &Graph, n: &Names, own: Option<&Element>, e: &GExpr) -> String {
-    let mut s = String::new();
-    write_expr(g, n, own, e, 0, &mut s);
-    s
-}
-
-fn write_expr(g: &Graph, n: &Names, own: Option<&Element>, e: &GExpr, outer: u8, s: &mut String) {
-    match e {
-        Expr::Num(v) => {
-            let t = num(*v);
-            if *v < 0.0 && outer > 0 {
-                let _ = write!(s, "({t})");
-            } else {
-                s.push_str(&t);
-            }
-        }
-        Expr::Leaf(q) => s.push_str(&quantity(g, n, own, q)),
-        Expr::Neg(a) | Expr::Not(a) => {
-            let paren = outer > 0;
-            if paren {
-                s.push('(');
-            }
-            s.push(if matches!(e, Expr::Neg(_)) { '-' } else { '!' });
-            write_expr(g, n, own, a, UNARY_PRECEDENCE + 1, s);
-            if paren {
-                s.push(')');
-            }
-        }
-        Expr::Bin(op, a, b) => {
-            let p = op.precedence();
-            let paren = p < outer;
-            if paren {
-                s.push('(');
-            }
-            let (lp, rp) = if *op == BinOp::Pow {
-                (p + 1, p)
-            } else {
-                (p, p + 1)
-            };
-            write_expr(g, n, own, a, lp, s);
-            let _ = write!(s, " {} ", op.symbol());
-            write_expr(g, n, own, b, rp, s);
-            if paren {
-                s.push(')');
-            }
-        }
-        Expr::Call(f, args) => {
-            s.push_str(f.name());
-            s.push('(');
-            for (i, a) in args.iter().enumerate() {
-                if i > 0 {
-                    s.push_str(", ");
-                }
-                write_expr(g, n, own, a, 0, s);
-            }
-            s.push(')');
-        }
-        Expr::If(c, a, b) => {
-            s.push_str("if(");
-            write_expr(g, n, own, c, 0, s);
-            s.push_str(", ");
-            write_expr(g, n, own, a, 0, s);
-            s.push_str(", ");
-            write_expr(g, n, own, b, 0, s);
-            s.push(')');
-        }
-        Expr::Table(t, a) => {
-            s.push_str(&n.tables[*t]);
-            s.push('(');
-            write_expr(g, n, own, a, 0, s);
-            s.push(')');
-        }
-    }
+    print(
+        e,
+        &print::Names {
+            leaf: &|q| quantity(g, n, own, q),
+            table: &|t| n.tables[t].clone(),
+        },
+    )
 }
 
 /// `g` as one flat `.bg` model, `header` lines written first as `//` comments.
@@ -622,7 +549,7 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
         let pts: Vec<String> =
             t.xs.iter()
                 .zip(&t.ys)
-                .map(|(x, y)| format!("({}, {})", num(*x), num(*y)))
+                .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                 .collect();
         let _ = writeln!(body, "    table {} = [{}];", n.tables[i], pts.join(", "));
     }

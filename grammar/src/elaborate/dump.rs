@@ -3,7 +3,7 @@
 //! Used by snapshot tests and by anyone who wants to look at an elaborated model.
 
 use super::graph::*;
-use crate::expr::{BinOp, Expr, UNARY_PRECEDENCE};
+use crate::expr::print::{number, print, Names};
 use std::fmt::Write as _;
 
 /// How a quantity is written in the dump.
@@ -11,7 +11,6 @@ pub fn quantity_name(g: &Graph, q: &Quantity) -> String {
     let bond = |b: &usize| g.bonds.get(*b).map_or("?", |b| b.name.as_str()).to_string();
     match q {
         Quantity::Time => "t".into(),
-        Quantity::Param(usize::MAX) => "\u{1}".into(),
         Quantity::Param(p) => g.params.get(*p).map_or("?".into(), |p| p.name.clone()),
         Quantity::Signal(s) => g.signals.get(*s).map_or("?".into(), |s| s.name.clone()),
         Quantity::Effort(b) => format!("e[{}]", bond(b)),
@@ -33,112 +32,34 @@ pub fn quantity_name(g: &Graph, q: &Quantity) -> String {
     }
 }
 
-fn num(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e15).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
 /// An expression in `.bg` syntax (with quantities named as in [`quantity_name`]).
 pub fn expr_string(g: &Graph, e: &GExpr) -> String {
-    let mut s = String::new();
-    write_expr(g, e, 0, &mut s);
-    s
+    print(
+        e,
+        &Names {
+            leaf: &|q| quantity_name(g, q),
+            table: &|t| table_name(g, t),
+        },
+    )
+}
+
+fn table_name(g: &Graph, t: TableId) -> String {
+    g.tables.get(t).map_or("?", |t| t.name.as_str()).to_string()
 }
 
 /// The law of an element, its own state written `q` (C) or `p` (I).
 fn law_string(g: &Graph, kind: ElementKind, e: &GExpr) -> String {
     let own = if kind == ElementKind::I { "p" } else { "q" };
-    let e = e.map_leaves(&mut |q| match q {
-        Quantity::OwnState => Expr::Leaf(None),
-        other => Expr::Leaf(Some(*other)),
-    });
-    let mut s = String::new();
-    write_expr_own(g, &e, 0, own, &mut s);
-    s
-}
-
-fn write_expr_own(g: &Graph, e: &Expr<Option<Quantity>>, outer: u8, own: &str, s: &mut String) {
-    // Print with a placeholder leaf, then substitute: expressions are small.
-    let marker = Quantity::Param(usize::MAX);
-    let plain = e.map_leaves(&mut |q| Expr::Leaf(q.unwrap_or(marker)));
-    let mut t = String::new();
-    write_expr(g, &plain, outer, &mut t);
-    s.push_str(&t.replace("\u{1}", own));
-}
-
-fn write_expr(g: &Graph, e: &GExpr, outer: u8, s: &mut String) {
-    match e {
-        Expr::Num(v) => {
-            let t = num(*v);
-            if *v < 0.0 && outer > 0 {
-                let _ = write!(s, "({t})");
-            } else {
-                s.push_str(&t);
-            }
-        }
-        Expr::Leaf(q) => s.push_str(&quantity_name(g, q)),
-        Expr::Neg(a) | Expr::Not(a) => {
-            let paren = outer > UNARY_PRECEDENCE;
-            if paren {
-                s.push('(');
-            }
-            s.push(if matches!(e, Expr::Neg(_)) { '-' } else { '!' });
-            write_expr(g, a, UNARY_PRECEDENCE, s);
-            if paren {
-                s.push(')');
-            }
-        }
-        Expr::Bin(op, a, b) => {
-            let p = op.precedence();
-            let paren = p < outer;
-            if paren {
-                s.push('(');
-            }
-            // Left-associative except `^`: the right operand of an equal-precedence
-            // operator needs brackets (a - (b - c)), the left one does not.
-            let (lp, rp) = if *op == BinOp::Pow {
-                (p + 1, p)
-            } else {
-                (p, p + 1)
-            };
-            write_expr(g, a, lp, s);
-            let _ = write!(s, " {} ", op.symbol());
-            write_expr(g, b, rp, s);
-            if paren {
-                s.push(')');
-            }
-        }
-        Expr::Call(f, args) => {
-            s.push_str(f.name());
-            s.push('(');
-            for (i, a) in args.iter().enumerate() {
-                if i > 0 {
-                    s.push_str(", ");
-                }
-                write_expr(g, a, 0, s);
-            }
-            s.push(')');
-        }
-        Expr::If(c, a, b) => {
-            s.push_str("if(");
-            write_expr(g, c, 0, s);
-            s.push_str(", ");
-            write_expr(g, a, 0, s);
-            s.push_str(", ");
-            write_expr(g, b, 0, s);
-            s.push(')');
-        }
-        Expr::Table(t, a) => {
-            s.push_str(g.tables.get(*t).map_or("?", |t| t.name.as_str()));
-            s.push('(');
-            write_expr(g, a, 0, s);
-            s.push(')');
-        }
-    }
+    print(
+        e,
+        &Names {
+            leaf: &|q| match q {
+                Quantity::OwnState => own.to_string(),
+                other => quantity_name(g, other),
+            },
+            table: &|t| table_name(g, t),
+        },
+    )
 }
 
 /// The whole graph as text.
@@ -236,7 +157,7 @@ pub fn dump(g: &Graph) -> String {
             let rows: Vec<String> =
                 t.xs.iter()
                     .zip(&t.ys)
-                    .map(|(x, y)| format!("({}, {})", num(*x), num(*y)))
+                    .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                     .collect();
             let _ = writeln!(s, "  {} = [{}]", t.name, rows.join(", "));
         }

@@ -2,72 +2,8 @@
 //! (`spring.e = spring.q / c_spring_C`, `d(mass.p)/dt = mass.e`).
 
 use super::ir::{IrExpr, Leaf, Step, System, VarId, VarKind};
-use crate::expr::{BinOp, Expr, UNARY_PRECEDENCE};
+use crate::expr::print::{print_operand, Names};
 use bgc_runtime::ModelInfo;
-
-/// Prints an expression with the fewest parentheses that keep its meaning.
-pub fn format_expr<L>(
-    e: &Expr<L>,
-    leaf: &dyn Fn(&L) -> String,
-    table: &dyn Fn(usize) -> String,
-) -> String {
-    fmt(e, leaf, table, 0)
-}
-
-const UNARY: u8 = UNARY_PRECEDENCE;
-
-fn number(v: f64) -> String {
-    if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e15 {
-        format!("{}", v as i64)
-    } else {
-        format!("{v}")
-    }
-}
-
-fn fmt<L>(
-    e: &Expr<L>,
-    leaf: &dyn Fn(&L) -> String,
-    table: &dyn Fn(usize) -> String,
-    ctx: u8,
-) -> String {
-    let wrap = |s: String, p: u8| if p < ctx { format!("({s})") } else { s };
-    match e {
-        Expr::Num(v) if *v < 0.0 => wrap(format!("-{}", number(-v)), UNARY),
-        Expr::Num(v) => number(*v),
-        Expr::Leaf(l) => leaf(l),
-        Expr::Neg(a) => wrap(format!("-{}", fmt(a, leaf, table, UNARY + 1)), UNARY),
-        Expr::Not(a) => wrap(format!("!{}", fmt(a, leaf, table, UNARY + 1)), UNARY),
-        Expr::Bin(op, a, b) => {
-            let p = op.precedence();
-            // Left-associative, except `^`.
-            let (pa, pb) = if *op == BinOp::Pow {
-                (p + 1, p)
-            } else {
-                (p, p + 1)
-            };
-            wrap(
-                format!(
-                    "{} {} {}",
-                    fmt(a, leaf, table, pa),
-                    op.symbol(),
-                    fmt(b, leaf, table, pb)
-                ),
-                p,
-            )
-        }
-        Expr::Call(f, args) => {
-            let args: Vec<String> = args.iter().map(|a| fmt(a, leaf, table, 0)).collect();
-            format!("{}({})", f.name(), args.join(", "))
-        }
-        Expr::If(c, a, b) => format!(
-            "if({}, {}, {})",
-            fmt(c, leaf, table, 0),
-            fmt(a, leaf, table, 0),
-            fmt(b, leaf, table, 0)
-        ),
-        Expr::Table(t, a) => format!("{}({})", table(*t), fmt(a, leaf, table, 0)),
-    }
-}
 
 /// The modeller's name of a bond variable: `mass.e` for the bond of a 1-port,
 /// `lever.f2` for a port of a 2-port, `bond.e` otherwise.
@@ -134,7 +70,14 @@ impl System {
             Leaf::Var(v) => self.var_label(v),
         };
         let table = |t: usize| self.tables[t].name.clone();
-        fmt(e, &leaf, &table, ctx)
+        print_operand(
+            e,
+            &Names {
+                leaf: &leaf,
+                table: &table,
+            },
+            ctx,
+        )
     }
 
     fn format_step(&self, step: &Step, out: &mut String) {
@@ -222,34 +165,5 @@ impl System {
             }
         }
         out
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::format_expr;
-    use crate::expr::{BinOp, Expr};
-
-    fn print(e: &Expr<&str>) -> String {
-        format_expr(e, &|l: &&str| l.to_string(), &|_| "table".into())
-    }
-
-    #[test]
-    fn comparisons_share_one_level_as_in_the_grammar() {
-        let (a, b, c) = (Expr::Leaf("a"), Expr::Leaf("b"), Expr::Leaf("c"));
-        let right = Expr::bin(
-            BinOp::Eq,
-            a.clone(),
-            Expr::bin(BinOp::Lt, b.clone(), c.clone()),
-        );
-        assert_eq!(print(&right), "a == (b < c)");
-        let left = Expr::bin(BinOp::Lt, Expr::bin(BinOp::Eq, a, b), c);
-        assert_eq!(print(&left), "a == b < c");
-        let neg_pow = Expr::Neg(Box::new(Expr::bin(
-            BinOp::Pow,
-            Expr::Leaf("x"),
-            Expr::Num(2.0),
-        )));
-        assert_eq!(print(&neg_pow), "-x ^ 2");
     }
 }

@@ -34,7 +34,7 @@ pub mod samples;
 mod valid;
 
 pub use build::eval_fixed;
-pub use display::{bond_var_label, format_expr};
+pub use display::bond_var_label;
 pub use ir::*;
 
 use crate::causality::{self, Causality};
