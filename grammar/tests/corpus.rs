@@ -1,6 +1,10 @@
 //! The test corpora: every `tests/valid/*.bg` elaborates without errors (snapshot of
 //! the graph dump and any warnings); every `tests/invalid/*.bg` has errors (snapshot
 //! of the rendered diagnostics).
+//!
+//! Each invalid file says in its header what it tests and which diagnostics it
+//! expects, one `// expect: error: ...` line each; the test checks every one of them
+//! appears in the rendered diagnostics (the snapshot pins the rest: spans, notes).
 
 use bgc_lang::diagnostic::{has_errors, Sources};
 use bgc_lang::elaborate::{dump, elaborate_file, Graph};
@@ -32,6 +36,16 @@ fn consts_of(path: &Path) -> Vec<(String, f64)> {
             let (k, v) = kv.split_once('=')?;
             Some((k.to_string(), v.parse().ok()?))
         })
+        .collect()
+}
+
+/// The `// expect: ...` lines of a file's header comment.
+fn expectations_of(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .take_while(|l| l.starts_with("//"))
+        .filter_map(|l| l.strip_prefix("// expect: "))
+        .map(str::to_string)
         .collect()
 }
 
@@ -78,6 +92,19 @@ fn invalid_models_report_errors() {
             "{}: a graph despite errors",
             path.display()
         );
+        let expected = expectations_of(&path);
+        assert!(
+            !expected.is_empty(),
+            "{}: the header names no `// expect: error: ...` diagnostic",
+            path.display()
+        );
+        for e in &expected {
+            assert!(
+                rendered.contains(e.as_str()),
+                "{}: expected `{e}`, got:\n{rendered}",
+                path.display()
+            );
+        }
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         insta::assert_snapshot!(format!("invalid_{name}"), rendered);
     }
