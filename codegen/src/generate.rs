@@ -19,7 +19,7 @@
 //!   first), then the constants; nothing else depends on parameter values.
 //! - Metadata (`ModelInfo`) is literal data, built once on first use.
 
-use bgc_lang::equations::ir::{IrExpr, Leaf, Step, System};
+use bgc_lang::equations::ir::{ConstId, IrExpr, Leaf, ParamId, StateId, Step, System};
 use bgc_lang::expr::semantics::{fold, integer_exponent, mode_number};
 use bgc_lang::expr::{BinOp, Expr, Func};
 use bgc_runtime::{ElementKind, SignalSource, StateKind};
@@ -160,13 +160,13 @@ impl<'a> Gen<'a> {
         let np = self.s.params.len();
         let mut out = TokenStream::new();
         for (i, p) in params.iter().enumerate() {
-            if used.contains(&Leaf::Param(i)) {
+            if used.contains(&Leaf::Param(ParamId(i))) {
                 let i = usize_lit(i);
                 out.extend(quote!(let #p = k[#i];));
             }
         }
         for (i, c) in consts.iter().enumerate() {
-            if used.contains(&Leaf::Const(i)) {
+            if used.contains(&Leaf::Const(ConstId(i))) {
                 let idx = usize_lit(np + i);
                 out.extend(quote!(let #c = k[#idx];));
             }

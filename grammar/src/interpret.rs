@@ -138,7 +138,7 @@ fn exec_step<T: Scalar>(env: &Env<'_, T>, step: &Step, vars: &mut [T], block: &m
     match step {
         Step::Assign { var, expr, .. } => {
             let v = eval(env, vars, expr);
-            vars[*var] = v;
+            vars[var.0] = v;
         }
         Step::Linear {
             unknowns,
@@ -157,7 +157,7 @@ fn exec_step<T: Scalar>(env: &Env<'_, T>, step: &Step, vars: &mut [T], block: &m
             }
             solve_dense(n, a, b);
             for (i, &u) in unknowns.iter().enumerate() {
-                vars[u] = b[i];
+                vars[u.0] = b[i];
             }
         }
     }
@@ -207,10 +207,10 @@ pub fn solve_dense<T: Scalar>(n: usize, a: &mut [T], b: &mut [T]) {
 fn eval<T: Scalar>(env: &Env<'_, T>, vars: &[T], e: &IrExpr) -> T {
     let leaf = |l: &Leaf| match *l {
         Leaf::Time => env.t,
-        Leaf::Param(i) => T::from(env.k[i]),
-        Leaf::Const(i) => T::from(env.k[env.n_params + i]),
-        Leaf::State(i) => env.x[i],
-        Leaf::Var(v) => vars[v],
+        Leaf::Param(i) => T::from(env.k[i.0]),
+        Leaf::Const(i) => T::from(env.k[env.n_params + i.0]),
+        Leaf::State(i) => env.x[i.0],
+        Leaf::Var(v) => vars[v.0],
     };
     let table = |i: usize, x: T| {
         let t = &env.tables[i];
@@ -314,7 +314,7 @@ impl Model for Interpreter {
     fn derivatives(&self, t: f64, x: &[f64], k: &[f64], dx: &mut [f64]) {
         self.run(t, x, k, false, |vars| {
             for (d, s) in dx.iter_mut().zip(&self.system.states) {
-                *d = vars[s.derivative];
+                *d = vars[s.derivative.0];
             }
         })
     }
@@ -330,11 +330,11 @@ impl Model for Interpreter {
     ) {
         self.run(t, x, k, false, |vars| {
             for (d, s) in dx.iter_mut().zip(&self.system.states) {
-                *d = vars[s.derivative];
+                *d = vars[s.derivative.0];
             }
             for (b, bv) in self.system.bonds.iter().enumerate() {
-                effort[b] = vars[bv.effort];
-                flow[b] = vars[bv.flow];
+                effort[b] = vars[bv.effort.0];
+                flow[b] = vars[bv.flow.0];
             }
         })
     }
@@ -342,7 +342,7 @@ impl Model for Interpreter {
     fn outputs(&self, t: f64, x: &[f64], k: &[f64], y: &mut [f64]) {
         self.run(t, x, k, true, |vars| {
             for (o, &v) in y.iter_mut().zip(&self.system.outputs) {
-                *o = vars[v];
+                *o = vars[v.0];
             }
         })
     }
@@ -359,7 +359,7 @@ impl Model for Interpreter {
                     }
                     self.run(Dual::from(t), xd, k, false, |vars| {
                         for (i, s) in self.system.states.iter().enumerate() {
-                            jac[i * n + j] = vars[s.derivative].d;
+                            jac[i * n + j] = vars[s.derivative.0].d;
                         }
                     });
                 }
@@ -392,7 +392,7 @@ thread_local! {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::equations::ir::{Origin, VarKind};
+    use crate::equations::ir::{Origin, ParamId, StateId, VarId, VarKind};
     use crate::expr::{BinOp, Expr, Func};
 
     fn origin(what: &str) -> Origin {
@@ -461,12 +461,12 @@ mod tests {
         // u0, u1 solve [[x0, 1], [1, 2 + x1^2]] u = [1, x0]; derivative vars are u.
         let mut s = msd();
         s.vars.truncate(2);
-        s.vars[0].kind = VarKind::Derivative(0);
-        s.vars[1].kind = VarKind::Derivative(1);
-        let x0 = leaf(Leaf::State(0));
-        let x1 = leaf(Leaf::State(1));
+        s.vars[0].kind = VarKind::Derivative(StateId(0));
+        s.vars[1].kind = VarKind::Derivative(StateId(1));
+        let x0 = leaf(Leaf::State(StateId(0)));
+        let x1 = leaf(Leaf::State(StateId(1)));
         s.steps = vec![Step::Linear {
-            unknowns: vec![0, 1],
+            unknowns: vec![VarId(0), VarId(1)],
             matrix: vec![
                 vec![x0.clone(), Expr::Num(1.0)],
                 vec![
@@ -485,8 +485,8 @@ mod tests {
         s.outputs.clear();
         s.info.outputs.clear();
         s.bonds.clear();
-        s.states[0].derivative = 0;
-        s.states[1].derivative = 1;
+        s.states[0].derivative = VarId(0);
+        s.states[1].derivative = VarId(1);
         let model = Interpreter::new(s);
         let k = model.prepare(&[]);
         let f = |x: [f64; 2]| {
@@ -519,7 +519,7 @@ mod tests {
 
     #[test]
     fn folding_keeps_values_and_leaves() {
-        let p = leaf(Leaf::Param(0));
+        let p = leaf(Leaf::Param(ParamId(0)));
         let e = bin(
             BinOp::Add,
             bin(

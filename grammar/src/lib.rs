@@ -21,6 +21,7 @@ pub mod driver;
 pub mod elaborate;
 pub mod equations;
 pub mod expr;
+mod index;
 pub mod interpret;
 pub mod parse;
 pub mod reduce;

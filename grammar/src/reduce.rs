@@ -58,16 +58,12 @@ fn refs(e: &GExpr) -> Vec<Quantity> {
 
 /// Applies `edit` to `g`; see the module documentation.
 pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
-    let el_id: HashMap<&str, usize> = g
-        .elements
-        .iter()
-        .enumerate()
+    let el_id: HashMap<&str, ElementId> = ElementId::all(g.elements.len())
+        .zip(&g.elements)
         .map(|(i, e)| (e.name.as_str(), i))
         .collect();
-    let bond_id: HashMap<&str, usize> = g
-        .bonds
-        .iter()
-        .enumerate()
+    let bond_id: HashMap<&str, BondId> = BondId::all(g.bonds.len())
+        .zip(&g.bonds)
         .map(|(i, b)| (b.name.as_str(), i))
         .collect();
     let find_el = |n: &str| el_id.get(n).copied().ok_or(format!("no element `{n}`"));
@@ -90,14 +86,14 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
         if el_gone[attached] {
             continue;
         }
-        let chain: Vec<usize> = s
+        let chain: Vec<BondId> = s
             .chain_bonds
             .iter()
             .map(|b| find_bond(b))
             .collect::<Result<_, _>>()?;
         sources.push((s, j, attached, bond, chain));
     }
-    for b in 0..g.bonds.len() {
+    for b in BondId::all(g.bonds.len()) {
         if el_gone[g.bonds[b].from] || el_gone[g.bonds[b].to] {
             bond_gone[b] = true;
         }
@@ -212,11 +208,11 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
         let mut bad = None;
         let out = e.map_leaves(&mut |q| {
             let m = match q {
-                Quantity::Effort(b) => bond_map[*b].map(Quantity::Effort),
-                Quantity::Flow(b) => bond_map[*b].map(Quantity::Flow),
-                Quantity::State(x) => el_map[*x].map(Quantity::State),
-                Quantity::Signal(s) => sig_map[*s].map(Quantity::Signal),
-                Quantity::Integral(i) => int_map[*i].map(Quantity::Integral),
+                Quantity::Effort(b) => bond_map[b.0].map(|b| Quantity::Effort(BondId(b))),
+                Quantity::Flow(b) => bond_map[b.0].map(|b| Quantity::Flow(BondId(b))),
+                Quantity::State(x) => el_map[x.0].map(|x| Quantity::State(ElementId(x))),
+                Quantity::Signal(s) => sig_map[s.0].map(|s| Quantity::Signal(SignalId(s))),
+                Quantity::Integral(i) => int_map[i.0].map(|i| Quantity::Integral(IntegratorId(i))),
                 other => Some(*other),
             };
             match m {
@@ -281,7 +277,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
             k += 1;
         }
         let what = format!("the source replacing bond `{}`", g.bonds[*bond].name);
-        source_of_bond.insert(*bond, (out.elements.len(), *attached));
+        source_of_bond.insert(*bond, (ElementId(out.elements.len()), *attached));
         out.elements.push(Element {
             name,
             kind: if s.effort {
@@ -295,20 +291,19 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
             span: g.bonds[*bond].span,
         });
     }
-    for (b, bond) in g.bonds.iter().enumerate() {
+    for (b, bond) in BondId::all(g.bonds.len()).zip(&g.bonds) {
         if bond_gone[b] {
             continue;
         }
-        let end = |e: usize| -> usize {
+        let end = |e: ElementId| -> Option<ElementId> {
             match source_of_bond.get(&b) {
-                Some(&(src, attached)) if e != attached => src,
-                _ => el_map[e].unwrap_or(usize::MAX),
+                Some(&(src, attached)) if e != attached => Some(src),
+                _ => el_map[e.0].map(ElementId),
             }
         };
-        let (from, to) = (end(bond.from), end(bond.to));
-        if from == usize::MAX || to == usize::MAX {
+        let (Some(from), Some(to)) = (end(bond.from), end(bond.to)) else {
             return Err(format!("bond `{}` would lose an end", bond.name));
-        }
+        };
         let nb = out.bonds.len();
         out.bonds.push(Bond {
             name: bond.name.clone(),
@@ -321,12 +316,16 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
     // Element bond lists in the old port order.
     for (e, el) in g.elements.iter().enumerate() {
         if let Some(ne) = el_map[e] {
-            out.elements[ne].bonds = el.bonds.iter().filter_map(|&b| bond_map[b]).collect();
+            out.elements[ne].bonds = el
+                .bonds
+                .iter()
+                .filter_map(|&b| bond_map[b.0].map(BondId))
+                .collect();
         }
     }
     for (&b, &(src, _)) in &source_of_bond {
-        if let Some(nb) = bond_map[b] {
-            out.elements[src].bonds = vec![nb];
+        if let Some(nb) = bond_map[b.0] {
+            out.elements[src].bonds = vec![BondId(nb)];
         }
     }
     for (i, it) in g.integrators.iter().enumerate() {
@@ -362,7 +361,11 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
         }
     }
     for gr in &g.groups {
-        let elements: Vec<usize> = gr.elements.iter().filter_map(|&e| el_map[e]).collect();
+        let elements: Vec<ElementId> = gr
+            .elements
+            .iter()
+            .filter_map(|&e| el_map[e.0].map(ElementId))
+            .collect();
         if elements.is_empty() && !gr.elements.is_empty() {
             notes.push(format!(
                 "group `{}` dropped: all its elements were removed",
@@ -422,7 +425,7 @@ struct Names {
     tables: Vec<String>,
     bonds: Vec<String>,
     /// Bonds an expression had to name.
-    needed: RefCell<BTreeSet<usize>>,
+    needed: RefCell<BTreeSet<BondId>>,
 }
 
 impl Names {
@@ -455,7 +458,7 @@ impl Names {
 }
 
 fn quantity(g: &Graph, n: &Names, own: Option<&Element>, q: &Quantity) -> String {
-    let bond_var = |b: usize, effort: bool| -> String {
+    let bond_var = |b: BondId, effort: bool| -> String {
         let v = if effort { "e" } else { "f" };
         let bond = &g.bonds[b];
         for end in [bond.from, bond.to] {
@@ -609,7 +612,7 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
         );
     }
     let needed = n.needed.borrow().clone();
-    let end = |b: usize, e: usize| -> String {
+    let end = |b: BondId, e: ElementId| -> String {
         let el = &g.elements[e];
         match el.kind {
             ElementKind::TF | ElementKind::MTF | ElementKind::GY | ElementKind::MGY => {
@@ -619,7 +622,7 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
             _ => n.elements[e].clone(),
         }
     };
-    for (i, b) in g.bonds.iter().enumerate() {
+    for (i, b) in BondId::all(g.bonds.len()).zip(&g.bonds) {
         let label = if needed.contains(&i) || is_identifier(&b.name) {
             format!("{}: ", n.bonds[i])
         } else {

@@ -5,17 +5,17 @@
 mod equations_support;
 
 use bgc_lang::causality::{assign, plain_text, Causality, StorageCausality};
-use bgc_lang::elaborate::{ElementKind, Graph};
+use bgc_lang::elaborate::{ElementId, ElementKind, Graph};
 use bgc_lang::equations::derive;
 use equations_support::textbook::*;
 
-fn el(g: &Graph, name: &str) -> usize {
-    g.elements.iter().position(|e| e.name == name).unwrap()
+fn el(g: &Graph, name: &str) -> ElementId {
+    ElementId(g.elements.iter().position(|e| e.name == name).unwrap())
 }
 
 /// The constraint of every element, checked independently of the procedure.
 fn assert_consistent(g: &Graph, c: &Causality) {
-    for (i, e) in g.elements.iter().enumerate() {
+    for (i, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
         let sets: Vec<bool> = e.bonds.iter().map(|&b| c.sets_effort(g, i, b)).collect();
         match e.kind {
             ElementKind::Zero => assert_eq!(sets.iter().filter(|s| !**s).count(), 1, "{}", e.name),

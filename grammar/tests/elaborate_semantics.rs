@@ -2,7 +2,10 @@
 //! name resolution, ordering, expansion counts, const overrides.
 
 use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::{elaborate_source, ElementKind, Graph, Law, Quantity};
+use bgc_lang::elaborate::{
+    elaborate_source, BondId, ElementId, ElementKind, Graph, IntegratorId, Law, ParamId, Quantity,
+    SignalId,
+};
 use bgc_lang::expr::{Expr, Func};
 use bgc_lang::render_diagnostics;
 
@@ -26,15 +29,17 @@ fn errors(text: &str) -> String {
     render_diagnostics(&sources, &d)
 }
 
-fn el(g: &Graph, name: &str) -> usize {
-    g.elements
-        .iter()
-        .position(|e| e.name == name)
-        .unwrap_or_else(|| panic!("no element {name}"))
+fn el(g: &Graph, name: &str) -> ElementId {
+    ElementId(
+        g.elements
+            .iter()
+            .position(|e| e.name == name)
+            .unwrap_or_else(|| panic!("no element {name}")),
+    )
 }
 
-fn param(g: &Graph, name: &str) -> usize {
-    g.params.iter().position(|p| p.name == name).unwrap()
+fn param(g: &Graph, name: &str) -> ParamId {
+    ParamId(g.params.iter().position(|p| p.name == name).unwrap())
 }
 
 #[test]
@@ -101,7 +106,7 @@ fn names_resolve_to_the_right_quantities() {
     assert_eq!(leaves[3], Quantity::State(el(&g, "spring")));
     assert_eq!(leaves[4], Quantity::Effort(bond_of("mass")));
     assert_eq!(leaves[5], Quantity::Flow(g.elements[el(&g, "t")].bonds[1]));
-    let named = g.bonds.iter().position(|b| b.name == "b").unwrap();
+    let named = BondId(g.bonds.iter().position(|b| b.name == "b").unwrap());
     assert_eq!(leaves[6], Quantity::Effort(named));
 }
 
@@ -117,14 +122,14 @@ fn parameters_and_signals_are_in_dependency_order() {
     for (i, p) in g.params.iter().enumerate() {
         p.default.for_each_leaf(&mut |q| {
             if let Quantity::Param(j) = q {
-                assert!(*j < i, "{} refers to a later parameter", p.name);
+                assert!(j.0 < i, "{} refers to a later parameter", p.name);
             }
         });
     }
     let names: Vec<&str> = g.signals.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["z", "y", "x"]);
     // The output still points at x after the reordering.
-    assert_eq!(g.outputs[0].expr, Expr::Leaf(Quantity::Signal(2)));
+    assert_eq!(g.outputs[0].expr, Expr::Leaf(Quantity::Signal(SignalId(2))));
 }
 
 #[test]
@@ -316,8 +321,14 @@ fn integrals_become_integrators() {
     );
     assert_eq!(g.integrators.len(), 2);
     assert_eq!(g.integrators[0].name, "theta");
-    assert_eq!(g.integrators[0].initial, Expr::Leaf(Quantity::Param(0)));
-    assert_eq!(g.signals[0].expr, Expr::Leaf(Quantity::Integral(0)));
+    assert_eq!(
+        g.integrators[0].initial,
+        Expr::Leaf(Quantity::Param(ParamId(0)))
+    );
+    assert_eq!(
+        g.signals[0].expr,
+        Expr::Leaf(Quantity::Integral(IntegratorId(0)))
+    );
     assert_eq!(g.integrators[1].name, "d#1");
 }
 

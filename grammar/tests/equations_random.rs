@@ -9,7 +9,7 @@
 mod equations_support;
 
 use bgc_lang::causality::assign;
-use bgc_lang::elaborate::{ElementKind, ElementKind::*, Graph};
+use bgc_lang::elaborate::{ElementId, ElementKind, ElementKind::*, Graph};
 use bgc_lang::equations::derive;
 use bgc_runtime::Model;
 use equations_support::*;
@@ -25,10 +25,10 @@ enum Mix {
 }
 
 /// A random graph and, per storage element, its characteristic value.
-fn random_graph(rng: &mut Rng, mix: Mix, id: usize) -> (Graph, Vec<(usize, f64)>) {
+fn random_graph(rng: &mut Rng, mix: Mix, id: usize) -> (Graph, Vec<(ElementId, f64)>) {
     let mut b = Builder::new(&format!("random{id}"));
     let pick = |rng: &mut Rng, n: usize| ((rng.uniform(0.0, 1.0) * n as f64) as usize).min(n - 1);
-    let bond = |b: &mut Builder, rng: &mut Rng, x: usize, y: usize| {
+    let bond = |b: &mut Builder, rng: &mut Rng, x: ElementId, y: ElementId| {
         if rng.uniform(0.0, 1.0) < 0.5 {
             b.bond(x, y)
         } else {
@@ -131,7 +131,7 @@ fn run(mix: Mix, seed: u64, n: usize) -> usize {
                     .info
                     .states
                     .iter()
-                    .position(|st| st.element == Some(el))
+                    .position(|st| st.element == Some(el.0))
                     .unwrap();
                 let term = x[i] / value * dx[i];
                 rate += term;

@@ -24,8 +24,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::activity::{analyze, AnalysisOptions};
 use crate::model::{InitialCondition, Model, ModelInfo};
-use crate::suggest::closest;
 use crate::solve::{simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions};
+use crate::suggest::closest;
 
 /// How the run starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -849,5 +849,4 @@ mod tests {
             .unwrap_err()
             .contains("not a finite number"));
     }
-
 }

@@ -35,13 +35,13 @@ use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
-use crate::suggest::closest;
 use crate::model::{
     BondInfo, ElementInfo, ElementKind, InitialCondition, Model, ModelInfo, StateInfo,
 };
 use crate::solve::{
     initial_state, simulate, Failure, Initial, Simulation, SolveError, SolveOptions,
 };
+use crate::suggest::closest;
 
 /// One model of a comparison: the model, its parameter vector from
 /// [`Model::prepare`], and where it starts.

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use bgc_runtime::cli::{
-    main_with_args, parse_overrides, run_activity, run_simulate, solve_options,
-    ActivityArgs, SimulateArgs,
+    main_with_args, parse_overrides, run_activity, run_simulate, solve_options, ActivityArgs,
+    SimulateArgs,
 };
 use bgc_runtime::solve::{Initial, Method, Output};
 use bgc_runtime::suggest::closest;
@@ -149,10 +149,7 @@ fn unknown_names_are_usage_errors_with_suggestions() {
         parse_overrides(info, &["r=2".into(), "r=5".into()]).unwrap(),
         vec![None, None, Some(5.0), None]
     );
-    assert_eq!(
-        closest("sprng.q", ["mass.p", "spring.q"]),
-        Some("spring.q")
-    );
+    assert_eq!(closest("sprng.q", ["mass.p", "spring.q"]), Some("spring.q"));
 
     let path = temp("never.csv");
     let p = path.to_str().unwrap();

@@ -12,7 +12,7 @@
 use super::check::parse_const;
 use bgc_lang::causality::{assign, Causality, End};
 use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::{elaborate_file, ElementKind, Graph};
+use bgc_lang::elaborate::{elaborate_file, BondId, ElementKind, Graph};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> ExitCode {
     let (causality, more) = assign(&graph);
     diags.extend(more);
     // Bonds of the elements that diagnostics point at are drawn red.
-    let flagged: Vec<usize> = graph
+    let flagged: Vec<BondId> = graph
         .elements
         .iter()
         .enumerate()
@@ -70,7 +70,7 @@ fn html(s: &str) -> String {
 }
 
 /// The DOT text of a graph with its causal strokes; `flagged` bonds are drawn red.
-pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
+pub fn to_dot(g: &Graph, c: &Causality, flagged: &[BondId]) -> String {
     let mut out = String::new();
     out.push_str(&format!("digraph {} {{\n", quote(&g.name)));
     out.push_str("  rankdir=LR;\n  node [shape=plaintext, fontname=\"Helvetica\"];\n");
@@ -112,7 +112,7 @@ pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
             out.push_str("  }\n");
         }
     }
-    for (b, bond) in g.bonds.iter().enumerate() {
+    for (b, bond) in BondId::all(g.bonds.len()).zip(&g.bonds) {
         // The stroke is at the end that receives the effort.
         let (head, tail) = match c.stroke_end(b) {
             End::To => ("teelvee", "none"),
@@ -188,7 +188,7 @@ mod tests {
             "two_efforts",
         ] {
             let (g, c) = textbook(name);
-            let dot = to_dot(&g, &c, &[0]);
+            let dot = to_dot(&g, &c, &[BondId(0)]);
             let child = Command::new("dot")
                 .arg("-Tsvg")
                 .stdin(Stdio::piped())

@@ -20,10 +20,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use bgc_runtime::suggest::closest;
 use bgc_runtime::doe::contour;
 use bgc_runtime::doe::fit::{self, Fit, SurfaceModel};
 use bgc_runtime::doe::Factor;
+use bgc_runtime::suggest::closest;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModelArg {

@@ -30,6 +30,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use bgc_lang::driver::{front_end, Until};
+use bgc_lang::elaborate::{BondId, ElementId};
 use bgc_lang::interpret::Interpreter;
 use bgc_lang::reduce::{apply, emit, Edit, NewSource};
 use bgc_runtime::activity::{analyze, ActivityReport, AnalysisOptions, Replacement, Role};
@@ -205,16 +206,14 @@ fn chains_near(
     if radius == 0 {
         return BTreeSet::new();
     }
-    let mut near: BTreeSet<usize> = graph
-        .elements
-        .iter()
-        .enumerate()
+    let mut near: BTreeSet<ElementId> = ElementId::all(graph.elements.len())
+        .zip(&graph.elements)
         .filter(|(_, e)| elements.contains(&e.name))
         .map(|(i, _)| i)
         .collect();
     let mut bonds = BTreeSet::new();
     for _ in 0..radius {
-        for (b, bond) in graph.bonds.iter().enumerate() {
+        for (b, bond) in BondId::all(graph.bonds.len()).zip(&graph.bonds) {
             if near.contains(&bond.from) || near.contains(&bond.to) {
                 bonds.insert(b);
             }

@@ -33,11 +33,11 @@ use std::process::ExitCode;
 
 use bgc_runtime::activity::{analyze, AnalysisOptions};
 use bgc_runtime::cli::{self, InitArg, SimulateArgs};
-use bgc_runtime::suggest::closest;
 use bgc_runtime::doe::svg::{self, Mark};
 use bgc_runtime::doe::zone::{self, AdaptiveOptions, RsmOptions, Zone};
 use bgc_runtime::doe::Factor;
 use bgc_runtime::solve::{simulate, Method};
+use bgc_runtime::suggest::closest;
 use bgc_runtime::Model;
 
 use super::fit::{csv_field, Table};

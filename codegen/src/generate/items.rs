@@ -62,7 +62,7 @@ impl Gen<'_> {
         let read_k = self.read_k(&params, &consts, &used);
         let mut read_x = TokenStream::new();
         for (i, s) in states.iter().enumerate() {
-            if let (Some(s), true) = (s, used.contains(&Leaf::State(i))) {
+            if let (Some(s), true) = (s, used.contains(&Leaf::State(StateId(i)))) {
                 let i = usize_lit(i);
                 read_x.extend(quote!(let #s = x[#i];));
             }
@@ -75,19 +75,19 @@ impl Gen<'_> {
         };
         let mut write_dx = TokenStream::new();
         for (i, st) in self.s.states.iter().enumerate() {
-            let v = var_ts(st.derivative);
+            let v = var_ts(st.derivative.0);
             let i = usize_lit(i);
             write_dx.extend(quote!(dx[#i] = #v;));
         }
         let mut write_bonds = TokenStream::new();
         for (b, bv) in self.s.bonds.iter().enumerate() {
-            let (e, f) = (var_ts(bv.effort), var_ts(bv.flow));
+            let (e, f) = (var_ts(bv.effort.0), var_ts(bv.flow.0));
             let b = usize_lit(b);
             write_bonds.extend(quote!(effort[#b] = #e.value(); flow[#b] = #f.value();));
         }
         let mut write_y = TokenStream::new();
         for (i, &v) in self.s.outputs.iter().enumerate() {
-            let v = var_ts(v);
+            let v = var_ts(v.0);
             let i = usize_lit(i);
             write_y.extend(quote!(y[#i] = #v.value();));
         }
@@ -136,7 +136,7 @@ impl Gen<'_> {
             match step {
                 Step::Assign { var, expr, .. } => {
                     let code = scope.expr(expr, &self.tables).as_t().ts;
-                    match scope.vars.get(*var).and_then(|v| v.as_ref()) {
+                    match scope.vars.get(var.0).and_then(|v| v.as_ref()) {
                         Some(id) => out.extend(quote!(let #id: T = #code;)),
                         None => out.extend(quote!(let _: T = #code;)),
                     }
@@ -155,7 +155,7 @@ impl Gen<'_> {
                     let rhs = rhs.iter().map(|e| scope.expr(e, &self.tables).as_t().ts);
                     let ids: Vec<TokenStream> = unknowns
                         .iter()
-                        .map(|u| match scope.vars.get(*u).and_then(|v| v.as_ref()) {
+                        .map(|u| match scope.vars.get(u.0).and_then(|v| v.as_ref()) {
                             Some(id) => quote!(#id),
                             None => quote!(_),
                         })
@@ -268,7 +268,7 @@ impl Gen<'_> {
         let read_k = self.read_k(&params, &consts, &used);
         let mut read_x = TokenStream::new();
         for (i, s) in states.iter().enumerate() {
-            if let (Some(s), true) = (s, used.contains(&Leaf::State(i))) {
+            if let (Some(s), true) = (s, used.contains(&Leaf::State(StateId(i)))) {
                 let i = usize_lit(i);
                 read_x.extend(quote!(let #s = x[#i];));
             }

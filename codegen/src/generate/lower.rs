@@ -123,19 +123,19 @@ impl Scope {
                 Some(t) => Code::new(quote!(#t), Prec::Atom, ty),
                 None => lit(0.0),
             },
-            Leaf::Param(i) => match self.params.get(i) {
+            Leaf::Param(i) => match self.params.get(i.0) {
                 Some(p) => Code::new(quote!(#p), Prec::Atom, Ty::F64),
                 None => missing(),
             },
-            Leaf::Const(i) => match self.consts.get(i) {
+            Leaf::Const(i) => match self.consts.get(i.0) {
                 Some(c) => Code::new(quote!(#c), Prec::Atom, Ty::F64),
                 None => missing(),
             },
-            Leaf::State(i) => match self.states.get(i).and_then(|s| s.as_ref()) {
+            Leaf::State(i) => match self.states.get(i.0).and_then(|s| s.as_ref()) {
                 Some(s) => Code::new(quote!(#s), Prec::Atom, ty),
                 None => missing(),
             },
-            Leaf::Var(v) => match self.vars.get(v).and_then(|s| s.as_ref()) {
+            Leaf::Var(v) => match self.vars.get(v.0).and_then(|s| s.as_ref()) {
                 Some(s) => Code::new(quote!(#s), Prec::Atom, ty),
                 None => missing(),
             },

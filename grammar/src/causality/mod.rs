@@ -31,6 +31,10 @@ use crate::elaborate::{BondId, ElementId, ElementKind, Graph, Law, PortVariable}
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
+// Per-bond and per-element tables of this stage, indexed by the graph's ids.
+crate::index::indexes!(BondId => End, Option<ElementId>);
+crate::index::indexes!(ElementId => Option<StorageCausality>);
+
 /// One end of a bond.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum End {
@@ -83,7 +87,7 @@ impl Causality {
     }
     /// The storage elements in derivative causality.
     pub fn derivative_elements(&self) -> Vec<ElementId> {
-        (0..self.storage.len())
+        ElementId::all(self.storage.len())
             .filter(|&e| self.storage[e] == Some(StorageCausality::Derivative))
             .collect()
     }
@@ -230,7 +234,7 @@ pub fn assign(graph: &Graph) -> (Causality, Vec<Diagnostic>) {
     let one_port_bond = |el: ElementId| g.elements[el].bonds.first().copied();
 
     // 1. Sources.
-    for (el, e) in g.elements.iter().enumerate() {
+    for (el, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
         let Some(b) = one_port_bond(el) else { continue };
         match e.kind {
             ElementKind::Se | ElementKind::MSe => scap.set(b, el, el),
@@ -240,7 +244,7 @@ pub fn assign(graph: &Graph) -> (Causality, Vec<Diagnostic>) {
         scap.propagate();
     }
     // 2. Storage in integral causality.
-    for (el, e) in g.elements.iter().enumerate() {
+    for (el, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
         let Some(b) = one_port_bond(el) else { continue };
         match e.kind {
             ElementKind::I => scap.set(b, other_element(g, b, el), el),
@@ -251,7 +255,7 @@ pub fn assign(graph: &Graph) -> (Causality, Vec<Diagnostic>) {
     }
     // 3. Nonlinear resistors in the form they are written in; 4. the linear ones.
     for nonlinear in [true, false] {
-        for (el, e) in g.elements.iter().enumerate() {
+        for (el, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
             let Some(b) = one_port_bond(el) else { continue };
             if e.kind != ElementKind::R || law_output(g, el).is_some() != nonlinear {
                 continue;
@@ -264,13 +268,13 @@ pub fn assign(graph: &Graph) -> (Causality, Vec<Diagnostic>) {
         }
     }
     // 5. Whatever is left: an arbitrary choice, propagated.
-    for b in 0..g.bonds.len() {
+    for b in BondId::all(g.bonds.len()) {
         let from = g.bonds[b].from;
         scap.set(b, from, from);
         scap.propagate();
     }
 
-    let effort_by: Vec<End> = (0..g.bonds.len())
+    let effort_by: Vec<End> = BondId::all(g.bonds.len())
         .map(|b| {
             if scap.setter[b] == Some(g.bonds[b].from) {
                 End::From
@@ -279,10 +283,8 @@ pub fn assign(graph: &Graph) -> (Causality, Vec<Diagnostic>) {
             }
         })
         .collect();
-    let storage = g
-        .elements
-        .iter()
-        .enumerate()
+    let storage = ElementId::all(g.elements.len())
+        .zip(&g.elements)
         .map(|(el, e)| {
             let b = *e.bonds.first()?;
             let sets_effort = effort_by_element(g, &effort_by, b) == el;
@@ -328,7 +330,7 @@ fn check(g: &Graph, c: &Causality, cause: &[Option<ElementId>]) -> Vec<Diagnosti
         }
         s
     };
-    for (el, e) in g.elements.iter().enumerate() {
+    for (el, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
         let name = describe(g, el);
         match e.kind {
             ElementKind::Zero | ElementKind::One => {

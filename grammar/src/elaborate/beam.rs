@@ -8,10 +8,10 @@ use super::elab::{
     El, Entity, LawSrc, Member, PBond, PElement, PGroup, PParam, ScopeId, ScopeKind, Src,
 };
 use super::graph::*;
-use bgc_runtime::suggest::did_you_mean;
 use crate::diagnostic::{Diagnostic, Span};
 use crate::expr::{BinOp, Expr, Func};
 use crate::parse::ast;
+use bgc_runtime::suggest::did_you_mean;
 
 const ARGS: [&str; 8] = ["L", "rhoA", "EI", "modes", "zeta", "s_ref", "M", "J"];
 
@@ -36,7 +36,7 @@ impl El<'_> {
         src: Src<GExpr>,
         span: Span,
     ) -> Option<ParamId> {
-        let id = self.params.len();
+        let id = ParamId(self.params.len());
         let full = self.declare(scope, name, Entity::Param(id), span)?;
         self.params.push(PParam {
             name: full,
@@ -58,7 +58,7 @@ impl El<'_> {
         law: Law,
         span: Span,
     ) -> Option<ElementId> {
-        let id = self.elements.len();
+        let id = ElementId(self.elements.len());
         let full = self.declare(scope, name, Entity::Element(id), span)?;
         self.elements.push(PElement {
             name: full,

@@ -8,21 +8,26 @@ use std::fmt::Write as _;
 
 /// How a quantity is written in the dump.
 pub fn quantity_name(g: &Graph, q: &Quantity) -> String {
-    let bond = |b: &usize| g.bonds.get(*b).map_or("?", |b| b.name.as_str()).to_string();
+    let bond = |b: &BondId| {
+        g.bonds
+            .get(b.0)
+            .map_or("?", |b| b.name.as_str())
+            .to_string()
+    };
     match q {
         Quantity::Time => "t".into(),
-        Quantity::Param(p) => g.params.get(*p).map_or("?".into(), |p| p.name.clone()),
-        Quantity::Signal(s) => g.signals.get(*s).map_or("?".into(), |s| s.name.clone()),
+        Quantity::Param(p) => g.params.get(p.0).map_or("?".into(), |p| p.name.clone()),
+        Quantity::Signal(s) => g.signals.get(s.0).map_or("?".into(), |s| s.name.clone()),
         Quantity::Effort(b) => format!("e[{}]", bond(b)),
         Quantity::Flow(b) => format!("f[{}]", bond(b)),
-        Quantity::State(e) => match g.elements.get(*e) {
+        Quantity::State(e) => match g.elements.get(e.0) {
             Some(el) if el.kind == ElementKind::I => format!("{}.p", el.name),
             Some(el) => format!("{}.q", el.name),
             None => "?".into(),
         },
         Quantity::Integral(i) => format!(
             "integral[{}]",
-            g.integrators.get(*i).map_or("?", |i| i.name.as_str())
+            g.integrators.get(i.0).map_or("?", |i| i.name.as_str())
         ),
         Quantity::OwnEffort(0) => "e".into(),
         Quantity::OwnEffort(p) => format!("e{}", p + 1),

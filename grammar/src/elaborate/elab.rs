@@ -12,14 +12,20 @@ mod names;
 mod resolve;
 
 use super::graph::*;
-use bgc_runtime::suggest::did_you_mean;
 use super::table::parse_csv;
 use crate::diagnostic::{has_errors, Diagnostic, FileId, Sources, Span};
 use crate::expr::{semantics, Expr, Func};
 use crate::parse::ast::{self, LawSyntax, Segment, Stmt, TableSource};
+use bgc_runtime::suggest::did_you_mean;
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 use std::rc::Rc;
+
+// The elaborator's tables, numbered as the graph will be.
+crate::index::indexes!(ParamId => PParam);
+crate::index::indexes!(ElementId => PElement);
+crate::index::indexes!(BondId => PBond);
+crate::index::indexes!(SignalId => PSignal);
 
 pub(super) type ScopeId = usize;
 

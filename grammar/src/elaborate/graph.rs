@@ -18,11 +18,35 @@ use crate::expr::Expr;
 pub use bgc_runtime::ElementKind;
 use serde::{Deserialize, Serialize};
 
-pub type ParamId = usize;
-pub type ElementId = usize;
-pub type BondId = usize;
-pub type SignalId = usize;
-pub type IntegratorId = usize;
+use crate::index::index_type;
+
+// Each indexes the graph's vector of what it numbers, the runtime's metadata aligned
+// with it, and per-item flags and names kept beside the graph (`Vec<bool>`,
+// `Vec<String>`).
+index_type!(
+    /// A parameter: an index into [`Graph::params`] (and, in the same order, into the
+    /// system's parameters and `ModelInfo::parameters`).
+    ParamId => Param, bgc_runtime::ParameterInfo, bool, String
+);
+index_type!(
+    /// An element: an index into [`Graph::elements`] (and `ModelInfo::elements`).
+    ElementId => Element, bgc_runtime::ElementInfo, bool, String
+);
+index_type!(
+    /// A bond: an index into [`Graph::bonds`] (and `ModelInfo::bonds`, the system's
+    /// `bonds`).
+    BondId => Bond, bgc_runtime::BondInfo, bool, String
+);
+index_type!(
+    /// A signal: an index into [`Graph::signals`].
+    SignalId => Signal, bool, String
+);
+index_type!(
+    /// An `integral(...)`: an index into [`Graph::integrators`].
+    IntegratorId => Integrator, bool, String
+);
+/// A table: an index into [`Graph::tables`]. A plain number, as in
+/// [`Expr::Table`], which is shared with the system's tables.
 pub type TableId = usize;
 
 /// What a name in an expression denotes, once resolved.

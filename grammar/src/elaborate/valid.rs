@@ -2,7 +2,7 @@
 //! calls [`Graph::validate`] in debug builds, and the tests call it on every corpus
 //! graph. A failure is a bug of the elaborator, never of the model.
 
-use super::graph::{Graph, Law, Quantity};
+use super::graph::{ElementId, Graph, Law, Quantity};
 use std::collections::HashSet;
 
 impl Graph {
@@ -17,6 +17,7 @@ impl Graph {
         };
         let mut names = HashSet::new();
         for (idx, e) in g.elements.iter().enumerate() {
+            let idx = ElementId(idx);
             check(names.insert(&e.name), &|| {
                 format!("element name {} twice", e.name)
             });
@@ -32,7 +33,7 @@ impl Graph {
             for b in &e.bonds {
                 let own = g
                     .bonds
-                    .get(*b)
+                    .get(b.0)
                     .is_some_and(|bd| bd.from == idx || bd.to == idx);
                 check(own, &|| format!("{} lists a bond not its own", e.name));
             }
@@ -52,13 +53,13 @@ impl Graph {
                 format!("bond name {} twice", b.name)
             });
             check(
-                b.from < g.elements.len() && b.to < g.elements.len() && b.from != b.to,
+                b.from.0 < g.elements.len() && b.to.0 < g.elements.len() && b.from != b.to,
                 &|| format!("ends of bond {}", b.name),
             );
         }
         for (i, par) in g.params.iter().enumerate() {
             par.default.for_each_leaf(&mut |q| {
-                check(matches!(q, Quantity::Param(j) if *j < i), &|| {
+                check(matches!(q, Quantity::Param(j) if j.0 < i), &|| {
                     format!("default of {} reads {q:?}", par.name)
                 });
             });
@@ -66,7 +67,7 @@ impl Graph {
         for (i, s) in g.signals.iter().enumerate() {
             s.expr.for_each_leaf(&mut |q| {
                 if let Quantity::Signal(j) = q {
-                    check(*j < i, &|| {
+                    check(j.0 < i, &|| {
                         format!("signal {} reads a later signal", s.name)
                     });
                 }
@@ -88,7 +89,7 @@ impl Graph {
             });
         }
         for gr in &g.groups {
-            check(gr.elements.iter().all(|e| *e < g.elements.len()), &|| {
+            check(gr.elements.iter().all(|e| e.0 < g.elements.len()), &|| {
                 format!("group {}: element out of range", gr.name)
             });
         }

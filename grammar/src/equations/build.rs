@@ -23,7 +23,9 @@ use super::ir::*;
 use super::linear;
 use crate::causality::{self, Causality, StorageCausality};
 use crate::diagnostic::{Diagnostic, FileId, Span};
-use crate::elaborate::{ElementId, ElementKind, GExpr, Graph, Law, PortVariable, Quantity};
+use crate::elaborate::{
+    ElementId, ElementKind, GExpr, Graph, IntegratorId, Law, PortVariable, Quantity,
+};
 use crate::expr::{BinOp, Expr};
 use bgc_runtime::{
     BondInfo, ElementInfo, GroupInfo, ModelInfo, ParameterInfo, SignalSource, StateInfo, StateKind,
@@ -35,6 +37,10 @@ struct Def {
     origin: Origin,
 }
 
+// The builder's tables: per variable, per element.
+crate::index::indexes!(VarId => Option<Def>, Vec<VarId>, bool);
+crate::index::indexes!(ElementId => Option<StateId>);
+
 struct Builder<'g> {
     g: &'g Graph,
     c: &'g Causality,
@@ -42,8 +48,8 @@ struct Builder<'g> {
     names: HashSet<String>,
     defs: Vec<Option<Def>>,
     bond_vars: Vec<BondVars>,
-    /// Element -> index of its state.
-    state_of: Vec<Option<usize>>,
+    /// Element -> its state (I and C), or `None`.
+    state_of: Vec<Option<StateId>>,
     /// Number of storage states (integrators come after them).
     n_storage: usize,
     signal_vars: Vec<VarId>,
@@ -157,8 +163,8 @@ fn signed_sum(terms: Vec<(bool, IrExpr)>) -> IrExpr {
 /// Evaluates an expression of parameters (and tables) only; anything else is NaN.
 pub fn eval_fixed(e: &IrExpr, params: &[f64], consts: &[f64], tables: &[TableData]) -> f64 {
     let leaf = |l: &Leaf| match *l {
-        Leaf::Param(i) => params.get(i).copied().unwrap_or(f64::NAN),
-        Leaf::Const(i) => consts.get(i).copied().unwrap_or(f64::NAN),
+        Leaf::Param(i) => params.get(i.0).copied().unwrap_or(f64::NAN),
+        Leaf::Const(i) => consts.get(i.0).copied().unwrap_or(f64::NAN),
         _ => f64::NAN,
     };
     let table = |i: usize, x: f64| match tables.get(i) {
@@ -186,17 +192,17 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
 
     // Names and states.
     let mut state_infos = Vec::new();
-    for (el, e) in g.elements.iter().enumerate() {
+    for (el, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
         let (suffix, kind) = match e.kind {
             ElementKind::I => ("p", StateKind::Momentum),
             ElementKind::C => ("q", StateKind::Displacement),
             _ => continue,
         };
-        b.state_of[el] = Some(state_infos.len());
+        b.state_of[el] = Some(StateId(state_infos.len()));
         state_infos.push(StateInfo {
             name: format!("{}.{suffix}", e.name),
             kind,
-            element: Some(el),
+            element: Some(el.0),
         });
     }
     b.n_storage = state_infos.len();
@@ -209,7 +215,7 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
     }
 
     // Variables: bond efforts and flows (named after the 1-port when there is one).
-    for (bi, bond) in g.bonds.iter().enumerate() {
+    for (bi, bond) in BondId::all(g.bonds.len()).zip(&g.bonds) {
         let base = [bond.to, bond.from]
             .into_iter()
             .find(|&el| {
@@ -222,12 +228,12 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
         b.bond_vars.push(BondVars { effort, flow });
     }
     let mut states: Vec<StateDef> = Vec::new();
-    for (s, info) in state_infos.iter().enumerate() {
+    for (s, info) in StateId::all(state_infos.len()).zip(&state_infos) {
         let d = b.new_var(&format!("d_{}", info.name), VarKind::Derivative(s));
         let origin = match info.element {
-            Some(el) => origin_of(g, el),
+            Some(el) => origin_of(g, ElementId(el)),
             None => {
-                let i = &g.integrators[s - b.n_storage];
+                let i = &g.integrators[s.0 - b.n_storage];
                 Origin {
                     what: format!("integral {}", i.name),
                     span: Some(i.span),
@@ -262,7 +268,7 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
         .collect();
 
     // Definitions.
-    for el in 0..g.elements.len() {
+    for el in ElementId::all(g.elements.len()) {
         b.element(el, &mut states);
     }
     for (i, s) in g.signals.iter().enumerate() {
@@ -274,12 +280,12 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
         b.define(b.signal_vars[i], e, origin);
     }
     for (i, integ) in g.integrators.iter().enumerate() {
-        let s = b.n_storage + i;
+        let s = b.integral_state(IntegratorId(i));
         let rate = b.map(&integ.rate, None);
         b.define(states[s].derivative, rate, states[s].origin.clone());
         states[s].initial = b.map(&integ.initial, None);
     }
-    for (el, e) in g.elements.iter().enumerate() {
+    for (el, e) in ElementId::all(g.elements.len()).zip(&g.elements) {
         if let (Some(s), Some(init)) = (b.state_of[el], &e.initial) {
             states[s].initial = b.map(init, None);
         }
@@ -333,8 +339,8 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
         .map(|(el, e)| ElementInfo {
             name: e.name.clone(),
             kind: e.kind,
-            bonds: e.bonds.clone(),
-            modulated_by: modulating_sources(&b, el),
+            bonds: e.bonds.iter().map(|b| b.0).collect(),
+            modulated_by: modulating_sources(&b, ElementId(el)),
         })
         .collect();
     let info = ModelInfo {
@@ -352,8 +358,8 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
             .iter()
             .map(|bd| BondInfo {
                 name: bd.name.clone(),
-                from: bd.from,
-                to: bd.to,
+                from: bd.from.0,
+                to: bd.to.0,
             })
             .collect(),
         groups: g
@@ -366,7 +372,7 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
                     elements: gr
                         .elements
                         .iter()
-                        .copied()
+                        .map(|e| e.0)
                         .filter(|e| seen.insert(*e))
                         .collect(),
                 }

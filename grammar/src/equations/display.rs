@@ -38,8 +38,8 @@ impl System {
     pub fn var_label(&self, v: VarId) -> String {
         let def = &self.vars[v];
         match def.kind {
-            VarKind::Effort(b) => bond_var_label(&self.info, b, true),
-            VarKind::Flow(b) => bond_var_label(&self.info, b, false),
+            VarKind::Effort(b) => bond_var_label(&self.info, b.0, true),
+            VarKind::Flow(b) => bond_var_label(&self.info, b.0, false),
             VarKind::Derivative(s) => format!("d({})/dt", self.info.states[s].name),
             VarKind::Output(o) => self.info.outputs[o].clone(),
             VarKind::Signal => def

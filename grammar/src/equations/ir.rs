@@ -14,18 +14,36 @@
 //!   `bonds` and `outputs`.
 
 use crate::diagnostic::Span;
+pub use crate::elaborate::graph::{BondId, ParamId};
 use crate::expr::Expr;
+use crate::index::index_type;
 use bgc_runtime::ModelInfo;
 use serde::{Deserialize, Serialize};
 
-pub type VarId = usize;
+index_type!(
+    /// A variable: an index into [`System::vars`].
+    VarId => VarDef
+);
+index_type!(
+    /// A state of the system: an index into [`System::states`] (and
+    /// `ModelInfo::states`, the state vector). Not the element that holds it.
+    StateId => StateDef, bgc_runtime::StateInfo
+);
+crate::index::indexes!(BondId => BondVars);
 
+index_type!(
+    /// A hoisted constant: an index into [`System::constants`].
+    ConstId => ConstDef
+);
+
+/// What an expression of the system reads. Parameters are numbered as in the graph
+/// ([`ParamId`]); bonds ([`BondId`], in [`VarKind`]) too.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Leaf {
     Time,
-    Param(usize),
-    Const(usize),
-    State(usize),
+    Param(ParamId),
+    Const(ConstId),
+    State(StateId),
     Var(VarId),
 }
 
@@ -80,10 +98,11 @@ pub struct VarDef {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum VarKind {
-    Effort(usize),
-    Flow(usize),
-    Derivative(usize),
+    Effort(BondId),
+    Flow(BondId),
+    Derivative(StateId),
     Signal,
+    /// The output with this index in `ModelInfo::outputs`.
     Output(usize),
     /// An intermediate (a junction sum, a modulus).
     Temp,

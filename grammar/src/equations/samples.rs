@@ -6,8 +6,8 @@
 //! the generated code and the interpreter against the closed form.
 
 use crate::equations::ir::{
-    BondVars, ConstDef, IrExpr, Leaf, Origin, ParamDef, StateDef, Step, System, TableData, VarDef,
-    VarKind,
+    BondId, BondVars, ConstDef, ConstId, IrExpr, Leaf, Origin, ParamDef, ParamId, StateDef,
+    StateId, Step, System, TableData, VarDef, VarId, VarKind,
 };
 use crate::expr::{BinOp, Expr, Func};
 use bgc_runtime::{
@@ -22,16 +22,16 @@ fn origin(what: &str) -> Origin {
     }
 }
 fn var(i: usize) -> IrExpr {
-    Expr::Leaf(Leaf::Var(i))
+    Expr::Leaf(Leaf::Var(VarId(i)))
 }
 fn par(i: usize) -> IrExpr {
-    Expr::Leaf(Leaf::Param(i))
+    Expr::Leaf(Leaf::Param(ParamId(i)))
 }
 fn cst(i: usize) -> IrExpr {
-    Expr::Leaf(Leaf::Const(i))
+    Expr::Leaf(Leaf::Const(ConstId(i)))
 }
 fn st(i: usize) -> IrExpr {
-    Expr::Leaf(Leaf::State(i))
+    Expr::Leaf(Leaf::State(StateId(i)))
 }
 fn bin(op: BinOp, a: IrExpr, b: IrExpr) -> IrExpr {
     Expr::bin(op, a, b)
@@ -50,7 +50,7 @@ fn div(a: IrExpr, b: IrExpr) -> IrExpr {
 }
 fn assign(var: usize, expr: IrExpr, what: &str) -> Step {
     Step::Assign {
-        var,
+        var: VarId(var),
         expr,
         origin: origin(what),
     }
@@ -96,16 +96,16 @@ fn quadratic(x: IrExpr, c: IrExpr) -> IrExpr {
 /// `dp = F - k q - c p / m`, `dq = p / m`. Output `x = q`.
 pub fn msd() -> System {
     let vars = vec![
-        vdef("f_mass", VarKind::Flow(1)),
-        vdef("f_force", VarKind::Flow(0)),
-        vdef("f_spring", VarKind::Flow(2)),
-        vdef("f_damper", VarKind::Flow(3)),
-        vdef("e_force", VarKind::Effort(0)),
-        vdef("e_spring", VarKind::Effort(2)),
-        vdef("e_damper", VarKind::Effort(3)),
-        vdef("e_mass", VarKind::Effort(1)),
-        vdef("dp_mass", VarKind::Derivative(0)),
-        vdef("dq_spring", VarKind::Derivative(1)),
+        vdef("f_mass", VarKind::Flow(BondId(1))),
+        vdef("f_force", VarKind::Flow(BondId(0))),
+        vdef("f_spring", VarKind::Flow(BondId(2))),
+        vdef("f_damper", VarKind::Flow(BondId(3))),
+        vdef("e_force", VarKind::Effort(BondId(0))),
+        vdef("e_spring", VarKind::Effort(BondId(2))),
+        vdef("e_damper", VarKind::Effort(BondId(3))),
+        vdef("e_mass", VarKind::Effort(BondId(1))),
+        vdef("dp_mass", VarKind::Derivative(StateId(0))),
+        vdef("dq_spring", VarKind::Derivative(StateId(1))),
         vdef("out_x", VarKind::Output(0)),
     ];
     let steps = vec![
@@ -180,13 +180,13 @@ pub fn msd() -> System {
         states: vec![
             StateDef {
                 initial: mul(par(0), Expr::Num(0.5)),
-                derivative: 8,
+                derivative: VarId(8),
                 energy: Some(quadratic(st(0), par(0))),
                 origin: origin("I mass"),
             },
             StateDef {
                 initial: Expr::Num(0.0),
-                derivative: 9,
+                derivative: VarId(9),
                 energy: Some(mul(
                     mul(Expr::Num(0.5), par(1)),
                     bin(BinOp::Pow, st(1), Expr::Num(2.0)),
@@ -198,12 +198,24 @@ pub fn msd() -> System {
         steps,
         output_steps: vec![assign(10, st(1), "output x")],
         bonds: vec![
-            BondVars { effort: 4, flow: 1 },
-            BondVars { effort: 7, flow: 0 },
-            BondVars { effort: 5, flow: 2 },
-            BondVars { effort: 6, flow: 3 },
+            BondVars {
+                effort: VarId(4),
+                flow: VarId(1),
+            },
+            BondVars {
+                effort: VarId(7),
+                flow: VarId(0),
+            },
+            BondVars {
+                effort: VarId(5),
+                flow: VarId(2),
+            },
+            BondVars {
+                effort: VarId(6),
+                flow: VarId(3),
+            },
         ],
-        outputs: vec![10],
+        outputs: vec![VarId(10)],
         tables: vec![],
     }
 }
@@ -220,22 +232,22 @@ pub fn msd() -> System {
 /// drive power `F v`.
 pub fn lever() -> System {
     let vars = vec![
-        vdef("f_mass", VarKind::Flow(1)),            // 0
-        vdef("f_drive", VarKind::Flow(0)),           // 1
-        vdef("f_lever_1", VarKind::Flow(2)),         // 2
-        vdef("f_lever_2", VarKind::Flow(3)),         // 3
-        vdef("f_spring", VarKind::Flow(4)),          // 4
-        vdef("f_friction", VarKind::Flow(5)),        // 5
-        vdef("e_drive", VarKind::Effort(0)),         // 6
-        vdef("e_spring", VarKind::Effort(4)),        // 7
-        vdef("e_friction", VarKind::Effort(5)),      // 8
-        vdef("e_lever_2", VarKind::Effort(3)),       // 9
-        vdef("e_lever_1", VarKind::Effort(2)),       // 10
-        vdef("e_mass", VarKind::Effort(1)),          // 11
-        vdef("dp_mass", VarKind::Derivative(0)),     // 12
-        vdef("dq_spring", VarKind::Derivative(1)),   // 13
-        vdef("out_v2", VarKind::Output(0)),          // 14
-        vdef("out_drive_power", VarKind::Output(1)), // 15
+        vdef("f_mass", VarKind::Flow(BondId(1))),           // 0
+        vdef("f_drive", VarKind::Flow(BondId(0))),          // 1
+        vdef("f_lever_1", VarKind::Flow(BondId(2))),        // 2
+        vdef("f_lever_2", VarKind::Flow(BondId(3))),        // 3
+        vdef("f_spring", VarKind::Flow(BondId(4))),         // 4
+        vdef("f_friction", VarKind::Flow(BondId(5))),       // 5
+        vdef("e_drive", VarKind::Effort(BondId(0))),        // 6
+        vdef("e_spring", VarKind::Effort(BondId(4))),       // 7
+        vdef("e_friction", VarKind::Effort(BondId(5))),     // 8
+        vdef("e_lever_2", VarKind::Effort(BondId(3))),      // 9
+        vdef("e_lever_1", VarKind::Effort(BondId(2))),      // 10
+        vdef("e_mass", VarKind::Effort(BondId(1))),         // 11
+        vdef("dp_mass", VarKind::Derivative(StateId(0))),   // 12
+        vdef("dq_spring", VarKind::Derivative(StateId(1))), // 13
+        vdef("out_v2", VarKind::Output(0)),                 // 14
+        vdef("out_drive_power", VarKind::Output(1)),        // 15
     ];
     let t = Expr::Leaf(Leaf::Time);
     let drive = Expr::If(
@@ -332,13 +344,13 @@ pub fn lever() -> System {
         states: vec![
             StateDef {
                 initial: Expr::Num(0.0),
-                derivative: 12,
+                derivative: VarId(12),
                 energy: Some(quadratic(st(0), par(0))),
                 origin: origin("I mass"),
             },
             StateDef {
                 initial: Expr::Num(0.01),
-                derivative: 13,
+                derivative: VarId(13),
                 energy: Some(mul(
                     mul(Expr::Num(0.5), par(2)),
                     bin(BinOp::Pow, st(1), Expr::Num(2.0)),
@@ -354,9 +366,12 @@ pub fn lever() -> System {
         ],
         bonds: [(6, 1), (11, 0), (10, 2), (9, 3), (7, 4), (8, 5)]
             .iter()
-            .map(|&(effort, flow)| BondVars { effort, flow })
+            .map(|&(effort, flow)| BondVars {
+                effort: VarId(effort),
+                flow: VarId(flow),
+            })
             .collect(),
-        outputs: vec![14, 15],
+        outputs: vec![VarId(14), VarId(15)],
         tables: vec![TableData {
             name: "fric".into(),
             xs: vec![-1.0, 0.0, 1.0, 2.0],
@@ -392,13 +407,13 @@ pub fn linear_loop() -> System {
     s.vars = vec![
         vdef("u0", VarKind::Temp),
         vdef("u1", VarKind::Temp),
-        vdef("dp_a", VarKind::Derivative(0)),
-        vdef("dq_b", VarKind::Derivative(1)),
+        vdef("dp_a", VarKind::Derivative(StateId(0))),
+        vdef("dq_b", VarKind::Derivative(StateId(1))),
         vdef("out_u0", VarKind::Output(0)),
     ];
     s.steps = vec![
         Step::Linear {
-            unknowns: vec![0, 1],
+            unknowns: vec![VarId(0), VarId(1)],
             matrix: vec![
                 vec![st(0), Expr::Num(1.0)],
                 vec![
@@ -428,10 +443,10 @@ pub fn linear_loop() -> System {
         ),
     ];
     s.output_steps = vec![assign(4, var(0), "output u0")];
-    s.outputs = vec![4];
+    s.outputs = vec![VarId(4)];
     s.bonds.clear();
-    s.states[0].derivative = 2;
-    s.states[1].derivative = 3;
+    s.states[0].derivative = VarId(2);
+    s.states[1].derivative = VarId(3);
     s.states[0].energy = None;
     s.states[1].energy = None;
     s

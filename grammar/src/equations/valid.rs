@@ -12,7 +12,7 @@
 //! states only parameters and constants, energies also states; `info` aligned with
 //! the parameters, states, bonds and outputs.
 
-use super::ir::{IrExpr, Leaf, Step, System};
+use super::ir::{IrExpr, Leaf, Step, System, VarId};
 use crate::expr::Expr;
 
 /// What an expression may read.
@@ -31,8 +31,8 @@ impl System {
         let mut errs = Vec::new();
         let s = self;
         let nv = s.vars.len();
-        let label = |v: usize| {
-            if v < nv {
+        let label = |v: VarId| {
+            if v.0 < nv {
                 s.var_label(v)
             } else {
                 format!("variable {v} (of {nv})")
@@ -53,7 +53,7 @@ impl System {
                         if let Some(e) = fixed_subexpression(expr) {
                             errs.push(format!("{}: `{e:?}` is not hoisted", origin.what));
                         }
-                        match assigned.get_mut(*var) {
+                        match assigned.get_mut(var.0) {
                             Some(n) => *n += 1,
                             None => errs.push(format!("{}: assigns {}", origin.what, label(*var))),
                         }
@@ -78,7 +78,7 @@ impl System {
                             }
                         }
                         for &u in unknowns {
-                            match assigned.get_mut(u) {
+                            match assigned.get_mut(u.0) {
                                 Some(n) => *n += 1,
                                 None => {
                                     errs.push(format!("{}: solves for {}", origin.what, label(u)))
@@ -90,8 +90,8 @@ impl System {
             }
         };
         check_steps(&s.steps, &mut assigned, &mut errs);
-        let once = |v: usize, what: &str, assigned: &[usize], errs: &mut Vec<String>| match assigned
-            .get(v)
+        let once = |v: VarId, what: &str, assigned: &[usize], errs: &mut Vec<String>| match assigned
+            .get(v.0)
         {
             Some(1) => {}
             Some(n) => errs.push(format!("{what} ({}) assigned {n} times", label(v))),
@@ -124,7 +124,7 @@ impl System {
         check_steps(&s.output_steps, &mut assigned, &mut errs);
         for (v, &n) in assigned.iter().enumerate() {
             if n > 1 {
-                errs.push(format!("{} assigned {n} times", label(v)));
+                errs.push(format!("{} assigned {n} times", label(VarId(v))));
             }
         }
         if s.outputs.len() != s.info.outputs.len() {
@@ -195,8 +195,8 @@ impl System {
         e.for_each_leaf(&mut |l| match *l {
             Leaf::Var(v) if !allowed.dynamic => errs.push(format!("{what} reads variable {v}")),
             Leaf::Var(v) => {
-                if assigned.get(v).copied().unwrap_or(0) == 0 {
-                    let name = if v < self.vars.len() {
+                if assigned.get(v.0).copied().unwrap_or(0) == 0 {
+                    let name = if v.0 < self.vars.len() {
                         self.var_label(v)
                     } else {
                         format!("variable {v} (of {})", self.vars.len())
@@ -206,15 +206,15 @@ impl System {
             }
             Leaf::Time if !allowed.dynamic => errs.push(format!("{what} reads time")),
             Leaf::Time => {}
-            Leaf::Param(i) if i >= allowed.params => errs.push(format!(
+            Leaf::Param(i) if i.0 >= allowed.params => errs.push(format!(
                 "{what} reads parameter {i} (allowed: {})",
                 allowed.params
             )),
-            Leaf::Const(i) if i >= allowed.constants => errs.push(format!(
+            Leaf::Const(i) if i.0 >= allowed.constants => errs.push(format!(
                 "{what} reads constant {i} (allowed: {})",
                 allowed.constants
             )),
-            Leaf::State(i) if !allowed.states || i >= self.states.len() => {
+            Leaf::State(i) if !allowed.states || i.0 >= self.states.len() => {
                 errs.push(format!("{what} reads state {i}"))
             }
             Leaf::Param(_) | Leaf::Const(_) | Leaf::State(_) => {}
@@ -276,6 +276,7 @@ fn fixed_subexpression(e: &IrExpr) -> Option<&IrExpr> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::equations::ir::ParamId;
     use crate::equations::samples;
     use crate::expr::BinOp;
 
@@ -336,7 +337,11 @@ mod tests {
         broken_in(
             vec![samples::msd()],
             |s| {
-                let p = Expr::bin(BinOp::Mul, Expr::leaf(Leaf::Param(0)), Expr::num(2.0));
+                let p = Expr::bin(
+                    BinOp::Mul,
+                    Expr::leaf(Leaf::Param(ParamId(0))),
+                    Expr::num(2.0),
+                );
                 if let Some(Step::Assign { expr, .. }) = s.steps.first_mut() {
                     *expr = Expr::bin(BinOp::Add, expr.clone(), p);
                 }
@@ -349,12 +354,12 @@ mod tests {
     fn out_of_range_indices_are_reported_not_a_panic() {
         broken_in(
             vec![samples::msd()],
-            |s| s.params[0].default = Expr::leaf(Leaf::Param(99)),
+            |s| s.params[0].default = Expr::leaf(Leaf::Param(ParamId(99))),
             "reads parameter 99",
         );
         broken_in(
             vec![samples::msd()],
-            |s| s.bonds[0].effort = 10_000,
+            |s| s.bonds[0].effort = VarId(10_000),
             "variable 10000",
         );
         broken_in(

@@ -251,7 +251,11 @@ mod tests {
             "(a || b) && c",
         );
         round_trip(
-            bin(BinOp::And, not(bin(BinOp::Gt, a.clone(), b.clone())), c.clone()),
+            bin(
+                BinOp::And,
+                not(bin(BinOp::Gt, a.clone(), b.clone())),
+                c.clone(),
+            ),
             "!(a > b) && c",
         );
         // `-x ^ 2` is `-(x ^ 2)`; the other reading needs brackets.
@@ -263,7 +267,11 @@ mod tests {
         round_trip(neg(neg(a.clone())), "-(-a)");
         round_trip(not(not(a.clone())), "!(!a)");
         round_trip(
-            bin(BinOp::Sub, a.clone(), neg(bin(BinOp::Sub, b.clone(), c.clone()))),
+            bin(
+                BinOp::Sub,
+                a.clone(),
+                neg(bin(BinOp::Sub, b.clone(), c.clone())),
+            ),
             "a - -(b - c)",
         );
     }
@@ -297,11 +305,7 @@ mod tests {
         assert_eq!(text, "(-3) ^ (-1e-9)");
         assert_eq!(
             parse_back(&text),
-            bin(
-                BinOp::Pow,
-                neg(Expr::Num(3.0)),
-                neg(Expr::Num(1e-9))
-            )
+            bin(BinOp::Pow, neg(Expr::Num(3.0)), neg(Expr::Num(1e-9)))
         );
         for v in [0.1, 1.0 / 3.0, 6.02214076e23, 1e-300, 123456.789] {
             assert_eq!(parse_back(&number(v)), Expr::Num(v), "{v}");

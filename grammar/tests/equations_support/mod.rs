@@ -106,7 +106,7 @@ impl Builder {
             unit: None,
             span,
         });
-        X::q(Quantity::Param(self.g.params.len() - 1))
+        X::q(Quantity::Param(ParamId(self.g.params.len() - 1)))
     }
     pub fn element(&mut self, kind: ElementKind, name: &str, law: Law) -> ElementId {
         let span = self.span();
@@ -118,7 +118,7 @@ impl Builder {
             initial: None,
             span,
         });
-        self.g.elements.len() - 1
+        ElementId(self.g.elements.len() - 1)
     }
     /// An element with a linear law.
     pub fn lin(&mut self, kind: ElementKind, name: &str, value: X) -> ElementId {
@@ -157,7 +157,7 @@ impl Builder {
             to,
             span,
         });
-        let b = self.g.bonds.len() - 1;
+        let b = BondId(self.g.bonds.len() - 1);
         self.g.elements[from].bonds.push(b);
         self.g.elements[to].bonds.push(b);
         b
@@ -174,7 +174,7 @@ impl Builder {
             expr: e.0,
             span,
         });
-        X::q(Quantity::Signal(self.g.signals.len() - 1))
+        X::q(Quantity::Signal(SignalId(self.g.signals.len() - 1)))
     }
     pub fn integrator(&mut self, name: &str, rate: X, initial: X) -> X {
         let span = self.span();
@@ -184,7 +184,9 @@ impl Builder {
             initial: initial.0,
             span,
         });
-        X::q(Quantity::Integral(self.g.integrators.len() - 1))
+        X::q(Quantity::Integral(IntegratorId(
+            self.g.integrators.len() - 1,
+        )))
     }
     pub fn output(&mut self, name: &str, e: X) {
         let span = self.span();

@@ -15,9 +15,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use serde::{Deserialize, Serialize};
 
 use crate::activity::{analyze, AnalysisOptions};
-use crate::cli::{
-    solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME,
-};
+use crate::cli::{solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME};
 use crate::model::{Model, ModelInfo};
 use crate::solve::{simulate, Simulation};
 use crate::suggest::closest;

@@ -23,19 +23,19 @@ impl El<'_> {
         let signal_order = self.order_signals()?;
         let groups = self.flatten_groups();
         // Old id -> new id.
-        let mut pmap = vec![0; self.params.len()];
+        let mut pmap = vec![ParamId(0); self.params.len()];
         for (new, old) in param_order.iter().enumerate() {
-            pmap[*old] = new;
+            pmap[old.0] = ParamId(new);
         }
-        let mut smap = vec![0; self.signals.len()];
+        let mut smap = vec![SignalId(0); self.signals.len()];
         for (new, old) in signal_order.iter().enumerate() {
-            smap[*old] = new;
+            smap[old.0] = SignalId(new);
         }
         let re = |e: &GExpr| -> GExpr {
             e.map_leaves(&mut |q| {
                 Expr::Leaf(match *q {
-                    Quantity::Param(p) => Quantity::Param(pmap[p]),
-                    Quantity::Signal(s) => Quantity::Signal(smap[s]),
+                    Quantity::Param(p) => Quantity::Param(pmap[p.0]),
+                    Quantity::Signal(s) => Quantity::Signal(smap[s.0]),
                     other => other,
                 })
             })
@@ -149,14 +149,14 @@ impl El<'_> {
                 let mut d = Vec::new();
                 p.default.for_each_leaf(&mut |q| {
                     if let Quantity::Param(x) = q {
-                        d.push(*x);
+                        d.push(x.0);
                     }
                 });
                 d
             })
             .collect();
         match topo_order(&deps) {
-            Ok(o) => Some(o),
+            Ok(o) => Some(o.into_iter().map(ParamId).collect()),
             Err(cycle) => {
                 self.cycle_error("parameter", &cycle, |s, i| {
                     (s.params[i].name.clone(), s.params[i].span)
@@ -174,14 +174,14 @@ impl El<'_> {
                 let mut d = Vec::new();
                 s.expr.for_each_leaf(&mut |q| {
                     if let Quantity::Signal(x) = q {
-                        d.push(*x);
+                        d.push(x.0);
                     }
                 });
                 d
             })
             .collect();
         match topo_order(&deps) {
-            Ok(o) => Some(o),
+            Ok(o) => Some(o.into_iter().map(SignalId).collect()),
             Err(cycle) => {
                 self.cycle_error("signal", &cycle, |s, i| {
                     (s.signals[i].name.clone(), s.signals[i].span)
@@ -242,7 +242,7 @@ impl El<'_> {
                         Member::Scope(s) => {
                             let prefix = &self.scopes[*s].prefix;
                             elements.extend(
-                                (0..self.elements.len()).filter(|&e| {
+                                ElementId::all(self.elements.len()).filter(|&e| {
                                     self.elements[e].name.starts_with(prefix.as_str())
                                 }),
                             );

@@ -102,7 +102,7 @@ impl El<'_> {
                     ));
                     continue;
                 }
-                let id = self.bonds.len();
+                let id = BondId(self.bonds.len());
                 let name = written.map(|n| format!("{}{}", self.prefix_of(pb.scope), n.name));
                 if let Some(n) = written {
                     if self
@@ -128,10 +128,11 @@ impl El<'_> {
     /// Attaches bonds to elements, puts 2-port bonds in port order, checks counts.
     pub fn attach_bonds(&mut self) {
         for (id, b) in self.bonds.iter().enumerate() {
+            let id = BondId(id);
             self.elements[b.from].attached.push((id, b.from_port));
             self.elements[b.to].attached.push((id, b.to_port));
         }
-        for e in 0..self.elements.len() {
+        for e in ElementId::all(self.elements.len()) {
             let el = &self.elements[e];
             let kind = el.kind;
             let n = el.attached.len();

@@ -145,7 +145,7 @@ impl El<'_> {
                     Some((e, sc)) => Src::Ast(e, sc),
                     None => Src::Ast(default.clone(), scope),
                 };
-                let id = self.params.len();
+                let id = ParamId(self.params.len());
                 if let Some(full) = self.declare(scope, &n, Entity::Param(id), name.span) {
                     self.params.push(PParam {
                         name: full,
@@ -182,7 +182,7 @@ impl El<'_> {
                         Src::Missing
                     }
                 };
-                let id = self.signals.len();
+                let id = SignalId(self.signals.len());
                 if let Some(full) = self.declare(scope, &n, Entity::Signal(id), name.span) {
                     self.signals.push(PSignal {
                         name: full,
@@ -220,7 +220,7 @@ impl El<'_> {
                 let Some(n) = self.decl_name(name, scope) else {
                     return;
                 };
-                let id = self.signals.len();
+                let id = SignalId(self.signals.len());
                 if let Some(full) = self.declare(scope, &n, Entity::Signal(id), name.span) {
                     self.signals.push(PSignal {
                         name: full,
@@ -388,7 +388,7 @@ impl El<'_> {
                 let Some(n) = self.decl_name(name, scope) else {
                     return;
                 };
-                let id = self.elements.len();
+                let id = ElementId(self.elements.len());
                 if let Some(full) = self.declare(scope, &n, Entity::Element(id), name.span) {
                     self.elements.push(PElement {
                         name: full,

@@ -26,7 +26,7 @@ impl El<'_> {
                 self.signals[i].expr = self.resolve(&e, sc, &mut ctx);
             }
         }
-        for i in 0..self.elements.len() {
+        for i in ElementId::all(self.elements.len()) {
             self.resolve_law(i);
         }
         let mut resolved_outputs = Vec::new();
@@ -334,7 +334,7 @@ impl El<'_> {
                 let mut ictx = self.ctx(Place::Static, &name);
                 let initial = self.resolve(&args[1], scope, &mut ictx);
                 self.static_check(&initial, args[1].span, "the initial value of an integral");
-                let id = self.integrators.len();
+                let id = IntegratorId(self.integrators.len());
                 self.integrators.push(Integrator {
                     name,
                     rate,

@@ -23,17 +23,17 @@ pub(super) fn modulating_sources(b: &Builder, el: ElementId) -> Vec<SignalSource
                     }
                     None
                 }
-                Quantity::Effort(bd) => Some(SignalSource::Effort(bd)),
-                Quantity::Flow(bd) => Some(SignalSource::Flow(bd)),
-                Quantity::State(el) => b.state_of[el].map(SignalSource::State),
-                Quantity::Integral(i) => Some(SignalSource::State(b.n_storage + i)),
+                Quantity::Effort(bd) => Some(SignalSource::Effort(bd.0)),
+                Quantity::Flow(bd) => Some(SignalSource::Flow(bd.0)),
+                Quantity::State(el) => b.state_of[el].map(|st| SignalSource::State(st.0)),
+                Quantity::Integral(i) => Some(SignalSource::State(b.integral_state(i).0)),
                 _ => None,
             };
             let own = match s {
                 Some(SignalSource::Effort(bd) | SignalSource::Flow(bd)) => {
-                    g.elements[el].bonds.contains(&bd)
+                    g.elements[el].bonds.contains(&BondId(bd))
                 }
-                Some(SignalSource::State(st)) => b.state_of[el] == Some(st),
+                Some(SignalSource::State(st)) => b.state_of[el] == Some(StateId(st)),
                 None => true,
             };
             if let (Some(s), false) = (s, own) {

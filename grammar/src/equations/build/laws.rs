@@ -20,7 +20,7 @@ impl<'g> Builder<'g> {
         };
         self.vars.push(VarDef { name, kind });
         self.defs.push(None);
-        self.vars.len() - 1
+        VarId(self.vars.len() - 1)
     }
 
     pub(super) fn define(&mut self, v: VarId, expr: IrExpr, origin: Origin) {
@@ -38,9 +38,9 @@ impl<'g> Builder<'g> {
         self.defs[v] = Some(Def { expr, origin });
     }
 
-    pub(super) fn intern_constant(&mut self, expr: IrExpr, name: &str) -> usize {
+    pub(super) fn intern_constant(&mut self, expr: IrExpr, name: &str) -> ConstId {
         if let Some(i) = self.constants.iter().position(|c| c.expr == expr) {
-            return i;
+            return ConstId(i);
         }
         let clean = format!("c_{}", sanitize(name));
         let mut name = clean.clone();
@@ -50,7 +50,12 @@ impl<'g> Builder<'g> {
             k += 1;
         }
         self.constants.push(ConstDef { name, expr });
-        self.constants.len() - 1
+        ConstId(self.constants.len() - 1)
+    }
+
+    /// The state of `integral(...)` number `i`: after every storage element's.
+    pub(super) fn integral_state(&self, i: IntegratorId) -> StateId {
+        StateId(self.n_storage + i.0)
     }
 
     /// Whether port `k` of `el` has the element's standard orientation: into a passive
@@ -102,17 +107,17 @@ impl<'g> Builder<'g> {
             match *q {
                 Quantity::Time => Expr::Leaf(Leaf::Time),
                 Quantity::Param(i) => Expr::Leaf(Leaf::Param(i)),
-                Quantity::Signal(s) => var(self.signal_vars[s]),
+                Quantity::Signal(s) => var(self.signal_vars[s.0]),
                 Quantity::Effort(b) => var(self.bond_vars[b].effort),
                 Quantity::Flow(b) => var(self.bond_vars[b].flow),
-                Quantity::State(el) => match self.state_of.get(el).copied().flatten() {
+                Quantity::State(el) => match self.state_of.get(el.0).copied().flatten() {
                     Some(s) => Expr::Leaf(Leaf::State(s)),
                     None => {
                         bad.push(format!("the state of `{}`", self.g.elements[el].name));
                         Expr::Num(f64::NAN)
                     }
                 },
-                Quantity::Integral(i) => Expr::Leaf(Leaf::State(self.n_storage + i)),
+                Quantity::Integral(i) => Expr::Leaf(Leaf::State(self.integral_state(i))),
                 Quantity::OwnEffort(k) | Quantity::OwnFlow(k) => match ctx {
                     Some(el) if (k as usize) < self.g.elements[el].bonds.len() => {
                         if matches!(q, Quantity::OwnEffort(_)) {
@@ -325,7 +330,7 @@ impl<'g> Builder<'g> {
                 let Some(&k) = e.bonds.iter().find(|&&b| c.sets_effort(g, el, b) != zero) else {
                     return;
                 };
-                let inward = |b: usize| g.bonds[b].to == el;
+                let inward = |b: BondId| g.bonds[b].to == el;
                 let common = if zero {
                     var(self.bond_vars[k].effort)
                 } else {

@@ -20,8 +20,8 @@ pub(super) fn label(b: &Builder, info: &ModelInfo, v: VarId) -> String {
         .as_ref()
         .map_or(String::new(), |d| d.origin.what.clone());
     let name = match b.vars[v].kind {
-        VarKind::Effort(bd) => crate::equations::display::bond_var_label(info, bd, true),
-        VarKind::Flow(bd) => crate::equations::display::bond_var_label(info, bd, false),
+        VarKind::Effort(bd) => crate::equations::display::bond_var_label(info, bd.0, true),
+        VarKind::Flow(bd) => crate::equations::display::bond_var_label(info, bd.0, false),
         _ => b.vars[v].name.clone(),
     };
     format!("`{name}` ({what})")
@@ -35,10 +35,10 @@ pub(super) fn order(
     states: &[StateDef],
 ) -> Option<(Vec<Step>, Vec<Step>)> {
     let n = b.vars.len();
-    let deps: Vec<Vec<VarId>> = (0..n)
+    let deps: Vec<Vec<VarId>> = VarId::all(n)
         .map(|v| b.defs[v].as_ref().map_or(Vec::new(), |d| deps_of(&d.expr)))
         .collect();
-    let nodes: Vec<VarId> = (0..n).collect();
+    let nodes: Vec<VarId> = VarId::all(n).collect();
     let comps = components(&nodes, &|v| deps[v].clone());
 
     // What the derivative function needs.
