@@ -23,6 +23,7 @@ pub mod elaborate;
 pub mod equations;
 pub mod expr;
 pub mod ident;
+mod index;
 pub mod interpret;
 pub mod parse;
 pub mod reduce;

@@ -20,7 +20,6 @@ pub mod dump;
 mod elab;
 pub mod graph;
 mod read;
-pub mod suggest;
 mod table;
 mod valid;
 
