@@ -28,6 +28,8 @@ enum Command {
     Build(cmd::build::Args),
     /// Simulate a model and write CSV.
     Simulate(cmd::simulate::Args),
+    /// Draw columns of a CSV result against time as SVG.
+    Plot(cmd::plot::Args),
     /// Simulate a model and report bond activity, conditioning and partitions.
     Activity(cmd::activity::Args),
     /// Run a model over a parameter grid: activity verdicts per point, maps; `sweep
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Dot(args) => cmd::dot::run(args),
         Command::Build(args) => cmd::build::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Plot(args) => cmd::plot::run(args),
         Command::Activity(args) => cmd::activity::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
         Command::Beam(args) => cmd::beam::run(args),

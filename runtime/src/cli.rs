@@ -12,8 +12,8 @@
 //!   errors (an unknown `--set` name or `--columns` entry lists the valid names and
 //!   suggests the closest one).
 //! - CSV: a header line, then one line per sample: `time`, the states, the outputs (or
-//!   the `--columns` selection, `time` always first), numbers in Rust's shortest
-//!   round-trip form.
+//!   the `--columns` selection, `time` always first), numbers in the shortest text
+//!   that reads back exactly ([`shortest_number`]: `1e-300`, `0.1`, `2795.85`).
 
 use std::ffi::OsString;
 use std::io::{self, Write};
@@ -118,9 +118,19 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the model and write CSV: time, states, outputs.
-    Simulate(SimulateArgs),
+    Simulate {
+        #[command(flatten)]
+        sim: SimulateArgs,
+        #[command(flatten)]
+        plot: crate::plot::PlotArg,
+    },
     /// Run the model and report bond activity, conditioning and partitions.
-    Activity(ActivityArgs),
+    Activity {
+        #[command(flatten)]
+        activity: ActivityArgs,
+        #[command(flatten)]
+        plot: crate::plot::PlotArg,
+    },
     /// Print the model's metadata (states, parameters, elements, bonds...) as JSON.
     Info,
     /// Run the model over a parameter grid: activity verdicts per point, maps.
@@ -161,8 +171,8 @@ where
         }
     };
     match cli.command {
-        Command::Simulate(args) => run_simulate(model, &args),
-        Command::Activity(args) => run_activity(model, &args),
+        Command::Simulate { sim, plot } => run_simulate_plotted(model, &sim, &plot),
+        Command::Activity { activity, plot } => run_activity_plotted(model, &activity, &plot),
         Command::Sweep(args) => crate::sweep::run_sweep(model, &args),
         Command::Info => match serde_json::to_string_pretty(model.info()) {
             Ok(s) => print_stdout(&format!("{s}\n"), ExitCode::SUCCESS),
@@ -176,7 +186,19 @@ where
 
 /// `simulate`: runs the model and writes the CSV. See the module documentation.
 pub fn run_simulate(model: &dyn Model, args: &SimulateArgs) -> ExitCode {
+    run_simulate_plotted(model, args, &crate::plot::PlotArg::default())
+}
+
+/// [`run_simulate`], and with `--plot` the same columns drawn against time.
+pub fn run_simulate_plotted(
+    model: &dyn Model,
+    args: &SimulateArgs,
+    plot: &crate::plot::PlotArg,
+) -> ExitCode {
     let info = model.info();
+    if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_svg_path) {
+        return usage(&e);
+    }
     let overrides = match parse_overrides(info, &args.set) {
         Ok(o) => o,
         Err(e) => return usage(&e),
@@ -196,13 +218,31 @@ pub fn run_simulate(model: &dyn Model, args: &SimulateArgs) -> ExitCode {
         eprintln!("error: {e}");
         return ExitCode::from(1);
     }
+    if let Some(path) = &plot.plot {
+        if let Err(e) = plot_columns(path, info, &sim, &columns) {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    }
     report_failure(&sim, true)
 }
 
 /// `activity`: runs the model over the window, analyses the bond activity and prints
 /// the report (text, or JSON with `--json`; `-o` writes it to a file).
 pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
+    run_activity_plotted(model, args, &crate::plot::PlotArg::default())
+}
+
+/// [`run_activity`], and with `--plot` the report's bar charts.
+pub fn run_activity_plotted(
+    model: &dyn Model,
+    args: &ActivityArgs,
+    plot: &crate::plot::PlotArg,
+) -> ExitCode {
     let info = model.info();
+    if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_svg_path) {
+        return usage(&e);
+    }
     let overrides = match parse_overrides(info, &args.sim.set) {
         Ok(o) => o,
         Err(e) => return usage(&e),
@@ -259,6 +299,12 @@ pub fn run_activity(model: &dyn Model, args: &ActivityArgs) -> ExitCode {
     if let Err(e) = written {
         eprintln!("error: {e}");
         return ExitCode::from(1);
+    }
+    if let Some(path) = &plot.plot {
+        if let Err(e) = crate::plot::write_activity_plot(path, &report) {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
     }
     if sim.failure.is_some() {
         eprintln!(
@@ -512,10 +558,56 @@ fn write_csv(
             Column::State(i) => sim.states[s][*i],
             Column::Output(i) => sim.outputs[s][*i],
         }));
-        csv.write_record(row.map(|v| v.to_string()))
+        csv.write_record(row.map(shortest_number))
             .map_err(csv_io_error)?;
     }
     csv.flush()
+}
+
+/// Draws the CSV's columns against time; the time axis takes the unit of the model's
+/// `t_end` parameter when it declares one.
+fn plot_columns(
+    path: &std::path::Path,
+    info: &ModelInfo,
+    sim: &Simulation,
+    columns: &[Column],
+) -> Result<(), String> {
+    let time_unit = info
+        .parameter_index("t_end")
+        .and_then(|i| info.parameters[i].unit.clone());
+    let time = crate::plot::Series {
+        name: "time".into(),
+        unit: time_unit,
+        values: sim.times.clone(),
+    };
+    let series: Vec<crate::plot::Series> = columns
+        .iter()
+        .map(|c| crate::plot::Series {
+            name: column_name(info, *c).to_string(),
+            unit: None,
+            values: (0..sim.times.len())
+                .map(|s| match c {
+                    Column::State(i) => sim.states[s][*i],
+                    Column::Output(i) => sim.outputs[s][*i],
+                })
+                .collect(),
+        })
+        .collect();
+    crate::plot::write_time_plot(path, &info.name, &time, &series)
+}
+
+/// The shortest text that reads back as exactly `v`: Rust's `{}` and `{:e}` both
+/// print the shortest digits that round-trip, `{}` without an exponent (so `1e-300`
+/// would be 300 zeros) and `{:e}` always with one (`1e0`); the shorter is taken, `{}`
+/// when they tie.
+pub fn shortest_number(v: f64) -> String {
+    let plain = v.to_string();
+    let exponent = format!("{v:e}");
+    if exponent.len() < plain.len() {
+        exponent
+    } else {
+        plain
+    }
 }
 
 /// A CSV error as the I/O error it is (so that a closed pipe is still recognised).
@@ -878,6 +970,43 @@ mod tests {
         assert!(parse_setting("k=x")
             .unwrap_err()
             .contains("not a finite number"));
+    }
+
+    #[test]
+    fn csv_numbers_are_the_shortest_text_that_reads_back_exactly() {
+        for (v, text) in [
+            (1e-300, "1e-300"),
+            (0.0, "0"),
+            (1.0, "1"),
+            (-2.5, "-2.5"),
+            (0.1, "0.1"),
+            (4.503372328175895e-15, "4.503372328175895e-15"),
+            (2795.8500000000004, "2795.8500000000004"),
+            (1e21, "1e21"),
+            (123456.0, "123456"),
+            (f64::MAX, "1.7976931348623157e308"),
+            (f64::MIN_POSITIVE / 4.0, "5.562684646268003e-309"),
+        ] {
+            assert_eq!(shortest_number(v), text);
+        }
+        // Every text reads back bit for bit, on a spread of magnitudes and signs.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if !v.is_finite() {
+                continue;
+            }
+            let text = shortest_number(v);
+            assert_eq!(
+                text.parse::<f64>().unwrap().to_bits(),
+                v.to_bits(),
+                "{text}"
+            );
+            assert!(text.len() <= format!("{v:e}").len(), "{text}");
+        }
     }
 
     #[test]

@@ -16,10 +16,11 @@
 //! - [`compare`]: residual sums of two models' outputs, integrated in one solve.
 //! - [`linearize`]: linearisation about an operating point, modes, frequencies.
 //! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
+//! - [`plot`]: SVG plots of outputs against time and of the activity report.
 //!
 //! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
 //! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`]
-//! and the studies it runs: [`sweep`], [`compare`], [`linearize`], [`doe`].
+//! and the studies it runs: [`sweep`], [`compare`], [`linearize`], [`doe`], [`plot`].
 //! Without them the crate is the metadata, scalars, math and activity analysis that
 //! the language crate needs, and builds neither diffsol nor clap.
 
@@ -37,6 +38,8 @@ pub mod equilibrium;
 pub mod linearize;
 pub mod math;
 pub mod model;
+#[cfg(feature = "cli")]
+pub mod plot;
 pub mod scalar;
 #[cfg(feature = "solver")]
 pub mod solve;

@@ -20,6 +20,8 @@ pub struct Args {
     pub consts: Vec<String>,
     #[command(flatten)]
     pub activity: bgc_runtime::cli::ActivityArgs,
+    #[command(flatten)]
+    pub plot: bgc_runtime::plot::PlotArg,
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -29,7 +31,11 @@ pub fn run(args: Args) -> ExitCode {
         &args.consts,
         "activity",
         &args.activity.sim.set,
-        args.activity.to_args(),
-        |model| bgc_runtime::cli::run_activity(model, &args.activity),
+        args.activity
+            .to_args()
+            .into_iter()
+            .chain(args.plot.to_args())
+            .collect(),
+        |model| bgc_runtime::cli::run_activity_plotted(model, &args.activity, &args.plot),
     )
 }

@@ -6,13 +6,18 @@
 //! elements of a submodel instance or beam in a cluster named after it. A bond is an
 //! edge from its `from` to its `to` element: a half arrow (`lvee`) at `to`, and a
 //! perpendicular causal stroke (`tee`) at the end whose element receives the effort.
+//! A 2-port (TF, GY, MTF, MGY) shows its modulus under its name (`n = 2`, `r = k_m`)
+//! and the port number of each of its bonds at its end (`1`, `2`), so the port order
+//! the laws `e2 = n e1`, `f1 = n f2` (TF) and `e2 = r f1`, `e1 = r f2` (GY) refer to can
+//! be read off the drawing.
 //! When causality has conflicts the graph is still written (with the strokes SCAP
 //! gave, and the bonds at the offending elements in red) and the exit code is 1.
 
 use super::check::parse_const;
 use bgc_lang::causality::{assign, Causality, End};
 use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::{elaborate_file, ElementKind, Graph};
+use bgc_lang::elaborate::{elaborate_file, ElementKind, GExpr, Graph, Law, Quantity};
+use bgc_lang::equations::format_expr;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -69,6 +74,56 @@ fn html(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// An expression of the graph in the modeller's names (a law's modulus).
+fn show_expr(g: &Graph, e: &GExpr) -> String {
+    let leaf = |q: &Quantity| match *q {
+        Quantity::Time => "t".to_string(),
+        Quantity::Param(p) => g.params[p].name.clone(),
+        Quantity::Signal(s) => g.signals[s].name.clone(),
+        Quantity::Effort(b) => format!("{}.e", g.bonds[b].name),
+        Quantity::Flow(b) => format!("{}.f", g.bonds[b].name),
+        Quantity::State(el) => {
+            let s = if g.elements[el].kind == ElementKind::I {
+                "p"
+            } else {
+                "q"
+            };
+            format!("{}.{s}", g.elements[el].name)
+        }
+        Quantity::Integral(i) => g.integrators[i].name.clone(),
+        Quantity::OwnEffort(p) => format!("e{}", p + 1),
+        Quantity::OwnFlow(p) => format!("f{}", p + 1),
+        Quantity::OwnState => "x".to_string(),
+    };
+    let table = |t: usize| g.tables[t].name.clone();
+    format_expr(e, &leaf, &table)
+}
+
+/// The modulus line of a 2-port's label: `n = ...` (TF, MTF) or `r = ...` (GY, MGY).
+fn modulus(g: &Graph, kind: ElementKind, law: &Law) -> Option<String> {
+    let symbol = match kind {
+        ElementKind::TF | ElementKind::MTF => "n",
+        ElementKind::GY | ElementKind::MGY => "r",
+        _ => return None,
+    };
+    match law {
+        Law::Linear(e) => Some(format!("{symbol} = {}", show_expr(g, e))),
+        _ => None,
+    }
+}
+
+/// The port number of bond `b` at element `el` when `el` is a 2-port.
+fn port_at(g: &Graph, el: usize, b: usize) -> Option<usize> {
+    let e = &g.elements[el];
+    if !matches!(
+        e.kind,
+        ElementKind::TF | ElementKind::MTF | ElementKind::GY | ElementKind::MGY
+    ) {
+        return None;
+    }
+    e.bonds.iter().position(|&x| x == b).map(|p| p + 1)
+}
+
 /// The DOT text of a graph with its causal strokes; `flagged` bonds are drawn red.
 pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
     let mut out = String::new();
@@ -101,7 +156,15 @@ pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
                     e.kind.keyword(),
                     html(short)
                 ),
-                k => format!("<{}:{}>", k.keyword(), html(short)),
+                k => match modulus(g, k, &e.law) {
+                    Some(m) => format!(
+                        "<{}:{}<BR/><FONT POINT-SIZE=\"9\">{}</FONT>>",
+                        k.keyword(),
+                        html(short),
+                        html(&m)
+                    ),
+                    None => format!("<{}:{}>", k.keyword(), html(short)),
+                },
             };
             out.push_str(&format!(
                 "{indent}n{i} [label={label}, tooltip={}];\n",
@@ -123,8 +186,19 @@ pub fn to_dot(g: &Graph, c: &Causality, flagged: &[usize]) -> String {
         } else {
             ""
         };
+        // Port numbers at the 2-port ends of the bond.
+        let mut ports = String::new();
+        if let Some(p) = port_at(g, bond.from, b) {
+            ports.push_str(&format!(", taillabel=\"{p}\""));
+        }
+        if let Some(p) = port_at(g, bond.to, b) {
+            ports.push_str(&format!(", headlabel=\"{p}\""));
+        }
+        if !ports.is_empty() {
+            ports.push_str(", labelfontsize=9, labeldistance=1.6");
+        }
         out.push_str(&format!(
-            "  n{} -> n{} [arrowhead={head}, arrowtail={tail}, tooltip={}{color}];\n",
+            "  n{} -> n{} [arrowhead={head}, arrowtail={tail}, tooltip={}{ports}{color}];\n",
             bond.from,
             bond.to,
             quote(&bond.name)
@@ -174,6 +248,65 @@ mod tests {
         // The inertia (I, integral) receives the effort.
         assert!(edge("wheel", "unsprung").contains("arrowhead=teelvee, arrowtail=none"));
         assert_eq!(dot.matches(" -> ").count(), g.bonds.len());
+    }
+
+    #[test]
+    fn two_ports_show_their_modulus_and_port_numbers() {
+        let (g, c) = textbook("lever");
+        let dot = to_dot(&g, &c, &[]);
+        let id = |name: &str| g.elements.iter().position(|e| e.name == name).unwrap();
+        let lever = id("lever");
+        let node = dot
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("n{lever} [")))
+            .unwrap();
+        assert!(
+            node.contains("TF:lever") && node.contains("n = n"),
+            "{node}"
+        );
+        // v1 -> lever is port 1 (the bond into the TF), lever -> link port 2.
+        let edge = |from: usize, to: usize| {
+            let prefix = format!("  n{from} -> n{to} [");
+            dot.lines()
+                .find(|l| l.starts_with(&prefix))
+                .unwrap()
+                .to_string()
+        };
+        let into = edge(id("v1"), lever);
+        assert!(
+            into.contains("headlabel=\"1\"") && !into.contains("taillabel"),
+            "{into}"
+        );
+        let out = edge(lever, id("link"));
+        assert!(
+            out.contains("taillabel=\"2\"") && !out.contains("headlabel"),
+            "{out}"
+        );
+        // Bonds that touch no 2-port carry no port labels.
+        assert_eq!(dot.matches("label=\"").count(), 2, "{dot}");
+        // The port numbers are those of the graph's port order.
+        assert_eq!(g.bonds[g.elements[lever].bonds[0]].to, lever);
+        assert_eq!(g.bonds[g.elements[lever].bonds[1]].from, lever);
+    }
+
+    #[test]
+    fn a_gyrator_shows_its_modulus_expression() {
+        let (g, c) = textbook("dc_motor");
+        let dot = to_dot(&g, &c, &[]);
+        let gy = g
+            .elements
+            .iter()
+            .position(|e| matches!(e.kind, ElementKind::GY | ElementKind::MGY))
+            .expect("the DC motor has a gyrator");
+        let node = dot
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("n{gy} [")))
+            .unwrap();
+        assert!(node.contains("r = "), "{node}");
+        assert_eq!(
+            dot.matches("headlabel=").count() + dot.matches("taillabel=").count(),
+            2
+        );
     }
 
     #[test]

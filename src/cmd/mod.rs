@@ -11,6 +11,7 @@ pub mod dot;
 pub mod equations;
 pub mod fit;
 pub mod linearize;
+pub mod plot;
 pub mod reduce;
 pub mod simulate;
 pub mod sweep;

@@ -23,6 +23,8 @@ pub struct Args {
     pub consts: Vec<String>,
     #[command(flatten)]
     pub sim: bgc_runtime::cli::SimulateArgs,
+    #[command(flatten)]
+    pub plot: bgc_runtime::plot::PlotArg,
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -32,7 +34,11 @@ pub fn run(args: Args) -> ExitCode {
         &args.consts,
         "simulate",
         &args.sim.set,
-        args.sim.to_args(),
-        |model| bgc_runtime::cli::run_simulate(model, &args.sim),
+        args.sim
+            .to_args()
+            .into_iter()
+            .chain(args.plot.to_args())
+            .collect(),
+        |model| bgc_runtime::cli::run_simulate_plotted(model, &args.sim, &args.plot),
     )
 }
