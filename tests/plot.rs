@@ -62,7 +62,10 @@ fn parse_svg(svg: &str) -> Vec<Element> {
             let e: &mut Element = &mut out[i];
             e.text.push_str(&unescape(before.trim()));
         } else {
-            assert!(before.trim().is_empty(), "text outside the root: {before:?}");
+            assert!(
+                before.trim().is_empty(),
+                "text outside the root: {before:?}"
+            );
         }
         let end = rest[start..].find('>').expect("an unclosed tag") + start;
         let tag = &rest[start + 1..end];
@@ -208,8 +211,17 @@ fn simulate_plot_draws_the_chosen_columns_against_time_with_a_legend() {
     let elements = read_svg(&svg);
     let labels = texts(&elements);
     // The title, the axis names, the legend: one entry per series.
-    for expected in ["quarter_car", "time", "body.p, wheel.p", "body.p", "wheel.p"] {
-        assert!(labels.iter().any(|t| t == expected), "no `{expected}` in {labels:?}");
+    for expected in [
+        "quarter_car",
+        "time",
+        "body.p, wheel.p",
+        "body.p",
+        "wheel.p",
+    ] {
+        assert!(
+            labels.iter().any(|t| t == expected),
+            "no `{expected}` in {labels:?}"
+        );
     }
     let (header, rows) = read_csv(&csv);
     assert_eq!(header, ["time", "body.p", "wheel.p"]);
@@ -244,7 +256,11 @@ fn plot_draws_a_csv_with_stacked_panels_for_different_units() {
     let elements = read_svg(&svg);
     let labels = texts(&elements);
     // Two panels (m and N), each with the time axis.
-    assert_eq!(labels.iter().filter(|t| *t == "time [s]").count(), 2, "{labels:?}");
+    assert_eq!(
+        labels.iter().filter(|t| *t == "time [s]").count(),
+        2,
+        "{labels:?}"
+    );
     assert!(labels.iter().any(|t| t == "x, y [m]"), "{labels:?}");
     assert!(labels.iter().any(|t| t == "F [N]"), "{labels:?}");
     assert!(labels.iter().any(|t| t == "result.csv"), "{labels:?}");
@@ -252,9 +268,17 @@ fn plot_draws_a_csv_with_stacked_panels_for_different_units() {
     assert_eq!(drawn.len(), 3);
     let t: Vec<f64> = (0..50).map(|i| i as f64 * 0.1).collect();
     // Panels in the order their units appear: x and y (m), then F (N).
-    assert_draws(&drawn[0], &t, &t.iter().map(|t| t.sin()).collect::<Vec<_>>());
+    assert_draws(
+        &drawn[0],
+        &t,
+        &t.iter().map(|t| t.sin()).collect::<Vec<_>>(),
+    );
     assert_draws(&drawn[1], &t, &t.iter().map(|t| t * t).collect::<Vec<_>>());
-    assert_draws(&drawn[2], &t, &t.iter().map(|t| 1000.0 * t.cos()).collect::<Vec<_>>());
+    assert_draws(
+        &drawn[2],
+        &t,
+        &t.iter().map(|t| 1000.0 * t.cos()).collect::<Vec<_>>(),
+    );
     // The N panel lies below the m panel.
     assert!(drawn[2][0].1 > drawn[0].iter().map(|p| p.1).fold(0.0, f64::max));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -270,14 +294,21 @@ fn plot_refuses_bad_input_with_the_place_and_the_fix() {
     let out = bgc(&["plot", csv_s, "-o", svg_s]);
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
-    assert!(err.contains("r.csv:3") && err.contains("`oops` is not a number"), "{err}");
+    assert!(
+        err.contains("r.csv:3") && err.contains("`oops` is not a number"),
+        "{err}"
+    );
     let out = bgc(&["plot", csv_s, "--columns", "body.q", "-o", svg_s]);
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(err.contains("did you mean `body.p`?"), "{err}");
     let out = bgc(&["plot", csv_s, "-o", dir.join("r.png").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("SVG only"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("SVG only"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(!svg.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -297,7 +328,10 @@ fn hostile_names_become_escaped_text() {
     let raw = std::fs::read_to_string(&svg).unwrap();
     assert!(!raw.contains("<script") && !raw.contains('\u{202e}'));
     let labels = texts(&parse_svg(&raw));
-    assert!(labels.iter().any(|t| t == "<script>&x\\u{202e}"), "{labels:?}");
+    assert!(
+        labels.iter().any(|t| t == "<script>&x\\u{202e}"),
+        "{labels:?}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -333,23 +367,32 @@ fn activity_plot_has_a_bar_per_top_bond_and_per_boundary_bond() {
         .iter()
         .filter(|e| e.tag == "rect" && matches!(e.attr("fill"), Some("#0072B2" | "#D55E00")))
         .collect();
-    assert_eq!(bars.len(), top + boundary, "one bar per top bond and boundary bond");
+    assert_eq!(
+        bars.len(),
+        top + boundary,
+        "one bar per top bond and boundary bond"
+    );
     let labels = texts(&elements);
     // Each bar sits beside its name, and its length is proportional to its value.
     let beside = |bar: &Element, label: &str| {
         let (y, h) = (num(bar, "y"), num(bar, "height"));
-        elements.iter().any(|e| {
-            e.tag == "text" && e.text == label && (num(e, "y") - (y + h / 2.0)).abs() <= h
-        })
+        elements
+            .iter()
+            .any(|e| e.tag == "text" && e.text == label && (num(e, "y") - (y + h / 2.0)).abs() <= h)
     };
     let mut expected = Vec::new();
     for b in bonds.iter().take(top) {
-        expected.push((b["name"].as_str().unwrap().to_string(), b["activity"].as_f64().unwrap()));
+        expected.push((
+            b["name"].as_str().unwrap().to_string(),
+            b["activity"].as_f64().unwrap(),
+        ));
     }
     for g in groups {
         let name = g["group"].as_str().unwrap();
         assert!(
-            labels.iter().any(|t| t.starts_with(&format!("group `{name}`"))),
+            labels
+                .iter()
+                .any(|t| t.starts_with(&format!("group `{name}`"))),
             "{labels:?}"
         );
         for end in g["boundary"].as_array().unwrap() {
@@ -366,7 +409,10 @@ fn activity_plot_has_a_bar_per_top_bond_and_per_boundary_bond() {
     }
     let scale = num(bars[0], "width") / expected[0].1;
     for (bar, (label, value)) in bars.iter().zip(&expected).take(top) {
-        assert!((num(bar, "width") - value * scale).abs() <= 1.5, "{label}: {value}");
+        assert!(
+            (num(bar, "width") - value * scale).abs() <= 1.5,
+            "{label}: {value}"
+        );
     }
     // An RA at or above the threshold is orange.
     for (bar, (label, value)) in bars.iter().zip(&expected).skip(top) {
@@ -374,7 +420,10 @@ fn activity_plot_has_a_bar_per_top_bond_and_per_boundary_bond() {
         assert_eq!(orange, *value >= 0.05, "{label}: RA {value}");
     }
     assert!(labels.iter().any(|t| t == "threshold 0.05"), "{labels:?}");
-    assert!(labels.iter().any(|t| t.starts_with("relative activity")), "{labels:?}");
+    assert!(
+        labels.iter().any(|t| t.starts_with("relative activity")),
+        "{labels:?}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -394,7 +443,11 @@ fn a_compiled_simulator_draws_the_plot_too() {
     let (header, rows) = read_csv(&dir.join("msd.csv"));
     let elements = read_svg(&svg);
     let drawn = curves(&elements);
-    assert_eq!(drawn.len(), header.len() - 1, "one curve per column but time");
+    assert_eq!(
+        drawn.len(),
+        header.len() - 1,
+        "one curve per column but time"
+    );
     let column = |c: usize| rows.iter().map(|r| r[c]).collect::<Vec<f64>>();
     assert_draws(&drawn[0], &column(0), &column(1));
     std::fs::remove_dir_all(&dir).unwrap();

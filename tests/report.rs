@@ -1,0 +1,135 @@
+//! Output built for scripts and snapshot tests: `bgc equations --json` positions that
+//! do not move with the layout, hidden characters escaped, and `bgc equilibrium`.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bgc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bgc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the bgc binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgc-report-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn equations_json(path: &std::path::Path, extra: &[&str]) -> String {
+    let mut args = vec!["equations", path.to_str().unwrap(), "--json"];
+    args.extend_from_slice(extra);
+    let out = bgc(&args);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    text(&out.stdout)
+}
+
+/// Lines of `b` not in `a` at the same place (a line-by-line diff of equal-length
+/// texts; texts of different lengths count every line).
+fn changed_lines(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+    if a.len() != b.len() {
+        return a.len().max(b.len());
+    }
+    a.iter().zip(&b).filter(|(x, y)| x != y).count()
+}
+
+#[test]
+fn json_spans_are_file_line_column_and_follow_only_the_lines_they_name() {
+    let dir = temp_dir("spans");
+    let model =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/msd.bg")).unwrap();
+    let path = dir.join("msd.bg");
+    std::fs::write(&path, &model).unwrap();
+    let base = equations_json(&path, &[]);
+    serde_json::from_str::<serde_json::Value>(&base).unwrap();
+    // Every span names the file, a line and a column where the construct starts.
+    let spans: Vec<&str> = base
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("\"span\": \""))
+        .map(|l| l.trim_end_matches(',').trim_end_matches('"'))
+        .collect();
+    assert!(!spans.is_empty());
+    let lines: Vec<&str> = model.lines().collect();
+    for s in &spans {
+        let mut parts = s.rsplitn(3, ':');
+        let column: usize = parts.next().unwrap().parse().unwrap();
+        let line: usize = parts.next().unwrap().parse().unwrap();
+        assert!(parts.next().unwrap().ends_with("msd.bg"), "{s}");
+        let source_line = lines[line - 1];
+        assert!(column <= source_line.chars().count(), "{s}: {source_line}");
+    }
+    // `I mass = m;` is an origin: its span starts at the element's name.
+    let mass_line = lines.iter().position(|l| l.contains("I mass = m")).unwrap() + 1;
+    let column = lines[mass_line - 1].find("mass").unwrap() + 1;
+    assert!(
+        spans
+            .iter()
+            .any(|s| s.ends_with(&format!(":{mass_line}:{column}"))),
+        "{spans:?}"
+    );
+
+    // A comment at the end of a line changes nothing.
+    let commented = model.replace("R damper = c;", "R damper = c; // a comment: more bytes");
+    std::fs::write(&path, &commented).unwrap();
+    assert_eq!(equations_json(&path, &[]), base);
+
+    // A comment line changes at most the spans below it, one JSON line each.
+    let damper_line = lines.iter().position(|l| l.contains("R damper")).unwrap();
+    let mut inserted: Vec<&str> = lines.clone();
+    inserted.insert(damper_line, "    // a new comment line");
+    std::fs::write(&path, inserted.join("\n")).unwrap();
+    let moved = equations_json(&path, &[]);
+    let below = spans
+        .iter()
+        .filter(|s| s.rsplitn(3, ':').nth(1).unwrap().parse::<usize>().unwrap() > damper_line)
+        .count();
+    let changed = changed_lines(&base, &moved);
+    assert!(
+        changed > 0 && changed <= below,
+        "{changed} lines changed, {below} spans below"
+    );
+
+    // Without spans, the layout does not show at all.
+    let a = equations_json(&path, &["--no-spans"]);
+    std::fs::write(&path, format!("// a header comment\n\n{model}")).unwrap();
+    assert_eq!(equations_json(&path, &["--no-spans"]), a);
+    assert!(a.contains("\"span\": null") && !a.contains("msd.bg:"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn equations_escape_control_and_bidirectional_characters() {
+    let dir = temp_dir("bidi");
+    let path = dir.join("m.bg");
+    std::fs::write(
+        &path,
+        "model m {\n    param k = 2 [N/\u{202e}m\u{7}];\n    I mass = 1;\n    C spring = 1 / k;\n    \
+         1 j;\n    j -> mass;\n    j -> spring;\n}\n",
+    )
+    .unwrap();
+    let out = bgc(&["equations", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let listing = text(&out.stdout);
+    assert!(
+        listing.contains("k = 2 [N/\\u{202e}m\\u{0007}]"),
+        "{listing}"
+    );
+    assert!(!listing.contains('\u{202e}') && !listing.contains('\u{7}'));
+    let json = equations_json(&path, &[]);
+    assert!(json.is_ascii(), "raw characters in the JSON");
+    let value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let unit = value["info"]["parameters"][0]["unit"].as_str().unwrap();
+    assert_eq!(
+        unit, "N/\u{202e}m\u{7}",
+        "the JSON's value is the unit as written"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
