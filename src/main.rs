@@ -39,6 +39,9 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Write the proper model of one operating point as a new .bg file.
     Reduce(cmd::reduce::Args),
+    /// The static equilibrium (or, with --steady, a steady motion) of a model: states,
+    /// element forces, outputs, residual.
+    Equilibrium(cmd::equilibrium::Args),
     /// Modes of a model linearised about an operating point.
     Linearize(cmd::linearize::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::Beam(args) => cmd::beam::run(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Reduce(args) => cmd::reduce::run(args),
+        Command::Equilibrium(args) => cmd::equilibrium::run(args),
         Command::Linearize(args) => cmd::linearize::run(args),
         Command::Design(args) => cmd::design::run(args),
         Command::Fit(args) => cmd::fit::run(args),

@@ -133,3 +133,131 @@ fn equations_escape_control_and_bidirectional_characters() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn equilibrium_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["equilibrium"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let out = bgc(&all);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    serde_json::from_str(&text(&out.stdout)).unwrap()
+}
+
+fn named(report: &serde_json::Value, section: &str, name: &str) -> f64 {
+    report[section]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["name"] == name)
+        .unwrap_or_else(|| panic!("no `{name}` in {section}"))["value"]
+        .as_f64()
+        .unwrap()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+#[test]
+fn a_hanging_mass_deflects_its_spring_by_m_g_over_k() {
+    let dir = temp_dir("hanging");
+    let path = dir.join("hanging.bg");
+    std::fs::write(
+        &path,
+        "model hanging {\n    param m = 2 [kg];\n    param k = 400 [N/m];\n    param g = 9.81 [m/s^2];\n    \
+         Se weight = m * g;\n    1 v;\n    I mass = m;\n    C spring = 1 / k;\n    R damper = 3;\n    \
+         weight -> v;\n    v -> mass;\n    v -> spring;\n    v -> damper;\n}\n",
+    )
+    .unwrap();
+    let p = path.to_str().unwrap();
+    for (m, k) in [(2.0, 400.0), (7.5, 1.2e5)] {
+        let (sm, sk) = (format!("m={m}"), format!("k={k}"));
+        let r = equilibrium_json(&[p, "--set", &sm, "--set", &sk]);
+        assert_eq!(r["kind"], "static");
+        // By hand: the spring carries the weight, k x = m g.
+        assert!(
+            close(named(&r, "states", "spring.q"), m * 9.81 / k, 1e-12),
+            "{r}"
+        );
+        assert!(
+            close(named(&r, "forces", "spring.e"), m * 9.81, 1e-12),
+            "{r}"
+        );
+        assert_eq!(named(&r, "states", "mass.p"), 0.0);
+        assert!(r["scaled_residual"].as_f64().unwrap() <= r["tolerance"].as_f64().unwrap());
+    }
+    // The text report names the same numbers.
+    let out = bgc(&["equilibrium", p]);
+    let report = text(&out.stdout);
+    assert!(report.contains("spring.q  0.04905"), "{report}");
+    assert!(report.contains("residual: |dx/dt| = "), "{report}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_trucks_tyre_loads_carry_its_whole_weight() {
+    for n_flex in ["2", "0"] {
+        let c = format!("n_flex={n_flex}");
+        let r = equilibrium_json(&["models/truck.bg", "--const", &c]);
+        let g = named(&r, "parameters", "g");
+        let mass: f64 = ["M_F", "M_E", "m_L", "m_uf", "m_ur"]
+            .iter()
+            .map(|m| named(&r, "parameters", m))
+            .sum();
+        let front = named(&r, "outputs", "Fz_front");
+        let rear = named(&r, "outputs", "Fz_rear");
+        assert!(front > 0.0 && rear > 0.0);
+        assert!(
+            close(front + rear, mass * g, 1e-9),
+            "{front} + {rear} vs {}",
+            mass * g
+        );
+        // The tyre springs' forces are the loads.
+        assert!(close(
+            named(&r, "forces", "front.tyre.tyre.e"),
+            front,
+            1e-12
+        ));
+    }
+}
+
+#[test]
+fn a_dc_motor_at_speed_is_a_steady_state_not_a_static_one() {
+    // At rest the supply voltage drives the coil's current up: refused, saying why.
+    let out = bgc(&["equilibrium", "tests/textbook/dc_motor.bg"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("coil.p") && err.contains("--steady"), "{err}");
+    // Steady: V = Ra i + Km w and Km i = b w, by hand.
+    let r = equilibrium_json(&["tests/textbook/dc_motor.bg", "--steady"]);
+    assert_eq!(r["kind"], "steady");
+    let (v, ra, km, b, la, j) = (24.0, 1.5, 0.1, 1e-3, 0.02, 0.01);
+    let current = v * b / (ra * b + km * km);
+    let speed = km * v / (ra * b + km * km);
+    assert!(close(named(&r, "flows", "coil.f"), current, 1e-10), "{r}");
+    assert!(close(named(&r, "flows", "rotor.f"), speed, 1e-10), "{r}");
+    assert!(close(named(&r, "states", "coil.p"), la * current, 1e-10));
+    assert!(close(named(&r, "states", "rotor.p"), j * speed, 1e-10));
+    assert!(close(named(&r, "outputs", "speed"), speed, 1e-10));
+}
+
+#[test]
+fn no_steady_state_under_a_net_force_on_a_free_mass() {
+    let dir = temp_dir("free");
+    let path = dir.join("free.bg");
+    std::fs::write(
+        &path,
+        "model free {\n    Se push = 2;\n    1 v;\n    I mass = 1;\n    push -> v;\n    v -> mass;\n}\n",
+    )
+    .unwrap();
+    let out = bgc(&["equilibrium", path.to_str().unwrap(), "--steady"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("mass.p") && err.contains("no steady state"),
+        "{err}"
+    );
+    let out = bgc(&["equilibrium", path.to_str().unwrap(), "--set", "nope=1"]);
+    assert_eq!(out.status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

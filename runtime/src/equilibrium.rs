@@ -6,7 +6,8 @@
 //! vanish, by Levenberg-Marquardt on the model's exact Jacobian (the columns of the
 //! displacements). The system is solved in the least-squares sense, so it need not be
 //! square: more derivatives than displacements is the normal case (the `dq/dt` rows
-//! are identically zero at rest).
+//! are identically zero at rest). [`steady_state`] frees the momenta too: a steady
+//! motion (a motor at speed) rather than rest.
 //!
 //! Guarantees:
 //! - On success every derivative is small against the forces it balances: for each
@@ -94,18 +95,45 @@ pub fn equilibrium(
     x_start: &[f64],
     options: &EquilibriumOptions,
 ) -> Result<Equilibrium, EquilibriumError> {
+    solve(model, k, x_start, options, false)
+}
+
+/// A steady state: every derivative zero with the momenta free as well as the
+/// displacements (a motor turning at constant speed, a current through a coil), from
+/// `x_start`. Integrator states keep their values. The same search and guarantees as
+/// [`equilibrium`]; it fails where no steady state exists (a force on a free mass).
+pub fn steady_state(
+    model: &dyn Model,
+    k: &[f64],
+    x_start: &[f64],
+    options: &EquilibriumOptions,
+) -> Result<Equilibrium, EquilibriumError> {
+    solve(model, k, x_start, options, true)
+}
+
+fn solve(
+    model: &dyn Model,
+    k: &[f64],
+    x_start: &[f64],
+    options: &EquilibriumOptions,
+    momenta_free: bool,
+) -> Result<Equilibrium, EquilibriumError> {
     let info = model.info();
     let n = info.states.len();
     let t = options.t;
     let mut x = x_start.to_vec();
     x.resize(n, 0.0);
     for (xi, s) in x.iter_mut().zip(&info.states) {
-        if s.kind == StateKind::Momentum {
+        if s.kind == StateKind::Momentum && !momenta_free {
             *xi = 0.0;
         }
     }
     let free: Vec<usize> = (0..n)
-        .filter(|&i| info.states[i].kind == StateKind::Displacement)
+        .filter(|&i| match info.states[i].kind {
+            StateKind::Displacement => true,
+            StateKind::Momentum => momenta_free,
+            StateKind::Integral => false,
+        })
         .collect();
     let m = free.len();
 
@@ -165,15 +193,14 @@ pub fn equilibrium(
             });
         }
         if m == 0 {
-            return Err(fail(
+            let what = if momenta_free {
+                "the model has no momentum or displacement states to adjust, and its \
+                 integrators are not at rest"
+            } else {
                 "the model has no displacement states to adjust, and it is not at rest with \
                  its momenta at zero"
-                    .into(),
-                &x,
-                &r,
-                &scale,
-                iterations,
-            ));
+            };
+            return Err(fail(what.into(), &x, &r, &scale, iterations));
         }
         if iterations >= options.max_iterations {
             return Err(fail(

@@ -9,6 +9,7 @@ pub mod compare;
 pub mod design;
 pub mod dot;
 pub mod equations;
+pub mod equilibrium;
 pub mod fit;
 pub mod linearize;
 pub mod plot;
