@@ -19,38 +19,84 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Parse and elaborate a model; report every error and warning.
+    #[command(
+        after_help = "Examples:\n  bgc check models/truck.bg\n  bgc check models/truck.bg --const n_flex=0 --dump"
+    )]
     Check(cmd::check::Args),
     /// Print the ordered causal equations of a model.
+    #[command(
+        after_help = "Examples:\n  bgc equations models/quarter_car.bg\n  bgc equations models/truck.bg --json --no-spans > truck.json"
+    )]
     Equations(cmd::equations::Args),
     /// Write the bond graph with causal strokes as Graphviz DOT.
+    #[command(
+        after_help = "Example:\n  bgc dot models/quarter_car.bg | dot -Tsvg > quarter_car.svg"
+    )]
     Dot(cmd::dot::Args),
     /// Generate and compile a simulator crate for a model.
+    #[command(
+        after_help = "Examples:\n  bgc build models/truck.bg\n  bgc build models/truck.bg --const n_flex=0 -o truck_rigid"
+    )]
     Build(cmd::build::Args),
     /// Simulate a model and write CSV.
+    #[command(
+        after_help = "Examples:\n  bgc simulate models/quarter_car.bg --t-end 5 -o run.csv\n  bgc simulate models/quarter_car.bg --columns body_velocity,tyre_force --plot run.svg -o run.csv\n  bgc simulate models/msd.bg --interpret --set k=400"
+    )]
     Simulate(cmd::simulate::Args),
     /// Draw columns of a CSV result against time as SVG.
+    #[command(
+        after_help = "Example:\n  bgc plot run.csv --columns body_velocity,tyre_force -o run.svg"
+    )]
     Plot(cmd::plot::Args),
     /// Simulate a model and report bond activity, conditioning and partitions.
+    #[command(
+        after_help = "Examples:\n  bgc activity models/truck.bg\n  bgc activity models/beam.bg --set m_L=100 --set omega=6 --section groups --plot activity.svg\n  bgc activity models/truck.bg --const n_flex=0 --json -o rigid.json"
+    )]
     Activity(cmd::activity::Args),
     /// Run a model over a parameter grid: activity verdicts per point, maps; `sweep
     /// merge` joins shards.
+    #[command(
+        after_help = "Examples:\n  bgc sweep models/beam.bg --grid m_L=0.1:300:30 --grid omega=1:12:22 -o fig6_6\n  bgc sweep merge shard1 shard2 -o fig6_6"
+    )]
     Sweep(cmd::sweep::Args),
     /// Residual sums of the outputs of two models run on the same inputs.
+    #[command(
+        after_help = "Example:\n  bgc compare models/truck.bg models/truck.bg --const-b n_flex=0 --outputs v_x,pitch,payload_acc"
+    )]
     Compare(cmd::compare::Args),
     /// Write the proper model of one operating point as a new .bg file.
+    #[command(
+        after_help = "Example:\n  bgc reduce models/beam.bg --set m_L=100 --set omega=6 -o beam_reduced.bg"
+    )]
     Reduce(cmd::reduce::Args),
     /// The static equilibrium (or, with --steady, a steady motion) of a model: states,
     /// element forces, outputs, residual.
+    #[command(
+        after_help = "Examples:\n  bgc equilibrium models/truck.bg\n  bgc equilibrium models/quarter_car.bg --set m_s=300 --json\n  bgc equilibrium tests/textbook/dc_motor.bg --steady"
+    )]
     Equilibrium(cmd::equilibrium::Args),
     /// Modes of a model linearised about an operating point.
+    #[command(
+        after_help = "Example:\n  bgc linearize models/truck.bg --vs-const n_flex=0 --set m_L=1450"
+    )]
     Linearize(cmd::linearize::Args),
     /// Modes of a free-free beam, analytic and finite-element, side by side.
+    #[command(after_help = "Example:\n  bgc beam --length 5.283 --rhoA 255.516 --EI 5.519e5")]
     Beam(cmd::beam::Args),
     /// Write an experiment design (factorial, CCD, Box-Behnken, ...) as CSV.
+    #[command(
+        after_help = "Example:\n  bgc design ccd --range m_L=0.1:300 --range omega=1:12 --centre 5 -o ccd.csv"
+    )]
     Design(cmd::design::Args),
     /// Fit a response surface to points in a CSV: coefficients, R², ANOVA, contour.
+    #[command(
+        after_help = "Example:\n  bgc fit points.csv --response flexible.max_ra --model quadratic --threshold 0.05"
+    )]
     Fit(cmd::fit::Args),
     /// Find where a group's maximum relative activity is below a threshold, in few runs.
+    #[command(
+        after_help = "Example:\n  bgc zone models/beam.bg --interpret --range m_L=0.1:300 --range omega=1:12 --group flexible --threshold 0.05 --strategy adaptive -o zone"
+    )]
     Zone(cmd::zone::Args),
 }
 

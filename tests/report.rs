@@ -261,3 +261,32 @@ fn no_steady_state_under_a_net_force_on_a_free_mass() {
     assert_eq!(out.status.code(), Some(2));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn every_subcommand_help_has_an_example_of_itself() {
+    let out = bgc(&["--help"]);
+    let help = text(&out.stdout);
+    let commands: Vec<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(commands.len() >= 16, "{commands:?}");
+    for c in commands {
+        let out = bgc(&[c, "--help"]);
+        assert!(out.status.success(), "{c}");
+        let help = text(&out.stdout);
+        assert!(
+            help.contains("Example"),
+            "`bgc {c} --help` has no example:\n{help}"
+        );
+        let prefix = format!("  bgc {c} ");
+        assert!(
+            help.lines().any(|l| l.starts_with(&prefix)),
+            "`bgc {c} --help`: no example of `bgc {c}`:\n{help}"
+        );
+    }
+}

@@ -23,8 +23,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  bgc equations models/quarter_car.bg\n  \
-                        bgc equations models/truck.bg --const n_flex=0 --json --no-spans")]
 pub struct Args {
     /// The `.bg` model file.
     pub file: PathBuf,

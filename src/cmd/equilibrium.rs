@@ -26,9 +26,6 @@ use bgc_runtime::{ElementKind, Model, StateKind};
 use serde::Serialize;
 
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  bgc equilibrium models/truck.bg\n  \
-                        bgc equilibrium models/quarter_car.bg --set m_s=300 --json\n  \
-                        bgc equilibrium tests/textbook/dc_motor.bg --steady")]
 pub struct Args {
     /// The `.bg` model file.
     pub file: PathBuf,

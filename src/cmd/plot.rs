@@ -17,10 +17,6 @@ use bgc_runtime::plot::{split_unit, write_time_plot, Series};
 use super::fit::Table;
 
 #[derive(clap::Args)]
-#[command(
-    after_help = "Example:\n  bgc simulate models/quarter_car.bg -o run.csv\n  \
-                        bgc plot run.csv --columns body.p,wheel.p -o run.svg"
-)]
 pub struct Args {
     /// The CSV result: a header line, then one row per sample.
     pub file: PathBuf,
