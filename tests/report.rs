@@ -89,7 +89,7 @@ fn json_spans_are_file_line_column_and_follow_only_the_lines_they_name() {
     let moved = equations_json(&path, &[]);
     let below = spans
         .iter()
-        .filter(|s| s.rsplitn(3, ':').nth(1).unwrap().parse::<usize>().unwrap() > damper_line)
+        .filter(|s| s.rsplit(':').nth(1).unwrap().parse::<usize>().unwrap() > damper_line)
         .count();
     let changed = changed_lines(&base, &moved);
     assert!(

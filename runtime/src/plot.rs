@@ -321,7 +321,7 @@ fn distinct_groups(report: &ActivityReport) -> Vec<(String, &crate::activity::Gr
     for g in &report.groups {
         let duplicate = shown
             .iter()
-            .any(|(_, s)| g.same_as.iter().any(|n| *n == s.group));
+            .any(|(_, s)| g.same_as.contains(&s.group));
         if duplicate {
             continue;
         }
