@@ -17,10 +17,11 @@
 //! - [`linearize`]: linearisation about an operating point, modes, frequencies.
 //! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
 //! - [`suggest`]: "did you mean", for the compiler's and the simulator's messages.
+//! - [`plot`]: SVG plots of outputs against time and of the activity report.
 //!
 //! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
 //! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`]
-//! and the studies it runs: [`sweep`], [`compare`], [`linearize`], [`doe`].
+//! and the studies it runs: [`sweep`], [`compare`], [`linearize`], [`doe`], [`plot`].
 //! Without them the crate is the metadata, scalars, math and activity analysis that
 //! the language crate needs, and builds neither diffsol nor clap.
 
@@ -38,6 +39,8 @@ pub mod equilibrium;
 pub mod linearize;
 pub mod math;
 pub mod model;
+#[cfg(feature = "cli")]
+pub mod plot;
 pub mod scalar;
 #[cfg(feature = "solver")]
 pub mod solve;
