@@ -16,7 +16,9 @@
 use super::check::parse_const;
 use bgc_lang::causality::{assign, Causality, End};
 use bgc_lang::diagnostic::{has_errors, Sources};
-use bgc_lang::elaborate::{elaborate_file, BondId, ElementKind, GExpr, Graph, Law, Quantity};
+use bgc_lang::elaborate::{
+    elaborate_file, BondId, ElementId, ElementKind, GExpr, Graph, Law, Quantity,
+};
 use bgc_lang::expr::print::{print, Names};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -119,7 +121,7 @@ fn modulus(g: &Graph, kind: ElementKind, law: &Law) -> Option<String> {
 }
 
 /// The port number of bond `b` at element `el` when `el` is a 2-port.
-fn port_at(g: &Graph, el: usize, b: usize) -> Option<usize> {
+fn port_at(g: &Graph, el: ElementId, b: BondId) -> Option<usize> {
     let e = &g.elements[el];
     if !matches!(
         e.kind,
@@ -291,8 +293,8 @@ mod tests {
         // Bonds that touch no 2-port carry no port labels.
         assert_eq!(dot.matches("label=\"").count(), 2, "{dot}");
         // The port numbers are those of the graph's port order.
-        assert_eq!(g.bonds[g.elements[lever].bonds[0]].to, lever);
-        assert_eq!(g.bonds[g.elements[lever].bonds[1]].from, lever);
+        assert_eq!(g.bonds[g.elements[lever].bonds[0]].to, ElementId(lever));
+        assert_eq!(g.bonds[g.elements[lever].bonds[1]].from, ElementId(lever));
     }
 
     #[test]

@@ -11,7 +11,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use bgc_runtime::cli::did_you_mean;
+use bgc_runtime::suggest::closest;
 use bgc_runtime::plot::{split_unit, write_time_plot, Series};
 
 use super::fit::Table;
@@ -70,7 +70,7 @@ fn find(table: &Table, name: &str) -> Result<usize, String> {
     let names: Vec<String> = table.header.iter().map(|h| split_unit(h).0).collect();
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
     let mut m = format!("{}: no column `{name}`", table.path.display());
-    if let Some(s) = did_you_mean(name, &names) {
+    if let Some(s) = closest(name, names.iter().copied()) {
         m.push_str(&format!(" (did you mean `{s}`?)"));
     }
     m.push_str(&format!("; the columns are: {}", names.join(", ")));
