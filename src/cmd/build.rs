@@ -2,18 +2,23 @@
 //! compiles it in release mode.
 //!
 //! Guarantees:
-//! - The crate is self-contained: `Cargo.toml` (a path dependency on `bgc-runtime`,
-//!   its own `[workspace]`, the workspace's `Cargo.lock` when there is one, so the
-//!   versions are the ones bgc was tested with), `src/model.rs` (the generated model)
-//!   and `src/main.rs` (`bgc_runtime::cli::main(&model::MODEL)`), so the binary speaks
-//!   the same `simulate` / `activity` flags as `bgc`.
-//! - Every model is compiled with one shared target directory (`$BGC_TARGET_DIR`, else
-//!   `target/bgc-models` of the bgc workspace), so the runtime is compiled once.
+//! - The crate is self-contained: `Cargo.toml` (its own `[workspace]`, a path
+//!   dependency on `bgc-runtime` linked as `runtime/` under the crate's root), the
+//!   `Cargo.lock` bgc was built with (so the versions are the ones bgc was tested
+//!   with), `src/model.rs` (the generated model) and `src/main.rs`
+//!   (`bgc_runtime::cli::main(&model::MODEL)`), so the binary speaks the same
+//!   `simulate` / `activity` flags as `bgc`.
+//! - Where the runtime comes from and which target directory builds it: [`source`].
+//!   Run from its own cargo build, bgc builds simulators in its own target directory
+//!   against the very artifacts it was built with, so the first run compiles only the
+//!   model; installed, it writes out the runtime it embeds and compiles it once.
 //! - The binary is named `<model>-<hash>` after a content hash of the generated code,
 //!   bgc's version and the runtime's sources, so [`simulator`] reuses a binary whose
 //!   inputs have not changed and never runs a stale one.
 //! - Exit codes: 0 built (the binary's path on standard output), 1 the model has errors
 //!   or cargo failed, 2 usage errors.
+
+mod source;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -64,19 +69,6 @@ pub fn parse_consts(items: &[String]) -> Result<Vec<(String, f64)>, String> {
         .collect()
 }
 
-/// The workspace bgc was built in (for the runtime's path and the default target dir).
-fn workspace_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The shared target directory of generated simulators.
-pub fn target_dir() -> PathBuf {
-    match std::env::var_os("BGC_TARGET_DIR") {
-        Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => workspace_dir().join("target").join("bgc-models"),
-    }
-}
-
 /// FNV-1a, 64 bits: a content hash that is the same on every platform and release.
 fn content_hash(text: &str) -> u64 {
     content_hash_bytes(text.as_bytes())
@@ -97,7 +89,7 @@ fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
 
 /// Generates and compiles the simulator of `file`; returns the binary's path.
 ///
-/// `crate_dir` is where the crate goes (default `<target>/crates/<bin>`). With `always`
+/// `crate_dir` is where the crate goes (default `<target>/bgc-models/crates/<bin>`). With `always`
 /// false a binary that already exists for the same generated code is reused without
 /// running cargo.
 /// The runtime crate's manifest and sources, as one text to hash: every file under
@@ -159,16 +151,8 @@ fn simulator_of(
     always: bool,
 ) -> Result<PathBuf, String> {
     let code = bgc_codegen::generate(system);
-    let runtime = match std::env::var_os("BGC_RUNTIME_PATH") {
-        Some(p) if !p.is_empty() => PathBuf::from(p),
-        _ => workspace_dir().join("runtime"),
-    };
-    if !runtime.join("Cargo.toml").is_file() {
-        return Err(format!(
-            "error: the bgc-runtime crate is not at `{}`: set BGC_RUNTIME_PATH to its directory",
-            runtime.display()
-        ));
-    }
+    let layout = source::Layout::find()?;
+    let runtime = layout.runtime.clone();
     let model = bgc_codegen::sanitize(&system.info.name).to_lowercase();
     // The key covers everything the binary is built from: bgc, the generated code and
     // the runtime's sources (so an edited runtime is never served from a stale binary).
@@ -176,10 +160,10 @@ fn simulator_of(
         "{}\n{}\n{}\n{code}",
         env!("CARGO_PKG_VERSION"),
         runtime.display(),
-        runtime_fingerprint(&runtime)
+        source::fingerprint(&layout)
     ));
     let bin_name = format!("{model}-{hash:016x}");
-    let target = target_dir();
+    let target = layout.target.clone();
     let bin = target
         .join("release")
         .join(format!("{bin_name}{}", std::env::consts::EXE_SUFFIX));
@@ -196,18 +180,20 @@ fn simulator_of(
     }
     let dir = match crate_dir {
         Some(d) => d.to_path_buf(),
-        None => target.join("crates").join(&bin_name),
+        None => target.join("bgc-models").join("crates").join(&bin_name),
     };
     std::fs::create_dir_all(dir.join("src"))
         .map_err(|e| format!("error: cannot create `{}`: {e}", dir.display()))?;
-    let Some(runtime_path) = runtime.to_str() else {
-        return Err(format!(
-            "error: the bgc-runtime path `{}` is not valid UTF-8, which Cargo.toml cannot hold: \
-             set BGC_RUNTIME_PATH to a UTF-8 path",
-            runtime.display()
-        ));
-    };
-    let manifest = manifest(&model, &bin_name, runtime_path, file);
+    for (name, to) in &layout.linked {
+        source::link_dir(&dir.join(name), to)?;
+    }
+    let manifest = manifest(
+        &model,
+        &bin_name,
+        file,
+        &layout.mirrored_dependencies,
+        &source::workspace_tables(&layout),
+    );
     // The model name is an identifier (the grammar allows nothing else); it is escaped
     // all the same, so that no name can end the comment.
     let main = format!(
@@ -233,7 +219,7 @@ fn simulator_of(
     let lock = dir.join("Cargo.lock");
     if !lock.exists() {
         // The versions bgc itself was built and tested with.
-        let _ = std::fs::copy(workspace_dir().join("Cargo.lock"), &lock);
+        write_if_changed(&lock, source::lock_file())?;
     }
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     // Cargo's progress goes to standard error, so the first `bgc simulate` of a model
@@ -306,9 +292,23 @@ fn verified(bin: &Path) -> bool {
 /// The generated crate's `Cargo.toml`. Nothing from outside bgc is written into it
 /// except as an escaped TOML string ([`toml_string`]): the model's path (untrusted: a
 /// directory name may hold a newline and TOML of its author's choosing) only as the
-/// value of `package.metadata.bgc.source`, the runtime's path as the dependency's
-/// `path`. The package and binary names are built from sanitised identifiers and hex.
-fn manifest(model: &str, bin_name: &str, runtime: &str, source: &Path) -> String {
+/// value of `package.metadata.bgc.source`. The runtime is the relative path `runtime`
+/// (a link the crate's directory holds); `dependencies` (bgc's own `[dependencies]`
+/// lines) and `workspace` (bgc's workspace tables, [`source::workspace_tables`]) come
+/// from bgc's own manifest. The package and binary names are built from sanitised
+/// identifiers and hex.
+fn manifest(
+    model: &str,
+    bin_name: &str,
+    source: &Path,
+    dependencies: &[String],
+    workspace: &str,
+) -> String {
+    let mut dependency_lines = String::new();
+    for line in dependencies {
+        dependency_lines.push_str(line);
+        dependency_lines.push('\n');
+    }
     format!(
         "# @generated by bgc {version}: the simulator crate of one model (its source is\n\
          # package.metadata.bgc.source). Do not edit: regenerate with `bgc build`.\n\
@@ -323,16 +323,15 @@ fn manifest(model: &str, bin_name: &str, runtime: &str, source: &Path) -> String
          name = {bin}\n\
          path = \"src/main.rs\"\n\n\
          [dependencies]\n\
-         bgc-runtime = {{ path = {runtime} }}\n\n\
-         [profile.release]\n\
-         debug = false\n\n\
-         # A crate of its own, even when generated inside another workspace.\n\
-         [workspace]\n",
+         bgc-runtime = {{ path = \"runtime\" }}\n\
+         {dependency_lines}\n\
+         # A workspace of its own, even when generated inside another one: bgc's\n\
+         # workspace tables and profiles, for the linked crates.\n\
+         {workspace}",
         version = env!("CARGO_PKG_VERSION"),
         package = toml_string(&format!("bgc-sim-{model}")),
         bin = toml_string(bin_name),
         source = toml_string(&source.to_string_lossy()),
-        runtime = toml_string(runtime),
     )
 }
 
@@ -585,13 +584,20 @@ mod tests {
         ]
     }
 
-    /// Cargo itself reads each manifest: one package, one dependency (the runtime), the
-    /// source path back as the metadata string it was written as.
+    /// Cargo itself reads each manifest: the simulator package with one dependency
+    /// (the runtime, linked under the crate), the source path back as the metadata
+    /// string it was written as.
     #[test]
     fn hostile_model_paths_stay_inside_one_toml_string() {
         let root = std::env::temp_dir().join(format!("bgc-manifest-{}", std::process::id()));
         let runtime = root.join("run\"time]#");
         std::fs::create_dir_all(runtime.join("src")).unwrap();
+        let workspace = source::workspace_tables(&source::Layout {
+            runtime: runtime.clone(),
+            linked: vec![("runtime", runtime.clone())],
+            mirrored_dependencies: Vec::new(),
+            target: root.join("target"),
+        });
         std::fs::write(
             runtime.join("Cargo.toml"),
             "[package]\nname = \"bgc-runtime\"\nversion = \"0.1.0\"\nedition = \"2021\"\n",
@@ -602,8 +608,9 @@ mod tests {
         for (i, source) in hostile_sources(&evil).iter().enumerate() {
             let dir = root.join(format!("crate{i}"));
             std::fs::create_dir_all(dir.join("src")).unwrap();
-            let text = manifest("m", "m-0123456789abcdef", runtime.to_str().unwrap(), source);
+            let text = manifest("m", "m-0123456789abcdef", source, &[], &workspace);
             std::fs::write(dir.join("Cargo.toml"), &text).unwrap();
+            source::link_dir(&dir.join("runtime"), &runtime).unwrap();
             std::fs::write(dir.join("src/main.rs"), "fn main() {}").unwrap();
             let out = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
                 .args([
@@ -623,8 +630,14 @@ mod tests {
                 String::from_utf8_lossy(&out.stderr)
             );
             let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-            let packages = meta["packages"].as_array().unwrap();
+            let packages: Vec<&serde_json::Value> = meta["packages"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|p| p["name"] != "bgc-runtime")
+                .collect();
             assert_eq!(packages.len(), 1, "{text}");
+            assert_eq!(packages[0]["name"], "bgc-sim-m", "{text}");
             let deps: Vec<&str> = packages[0]["dependencies"]
                 .as_array()
                 .unwrap()
