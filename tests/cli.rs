@@ -726,7 +726,10 @@ fn a_misspelled_set_fails_fast_with_a_suggestion_and_no_build() {
         err.contains("unknown parameter `M_FF` (did you mean `M_F`?)"),
         "{err}"
     );
-    assert!(!target.join("crates").exists(), "nothing generated: {err}");
+    assert!(
+        !target.join("bgc-models").exists(),
+        "nothing generated: {err}"
+    );
     let control = run("M_F=1e-3");
     assert_eq!(control.status.code(), Some(1), "{}", text(&control.stderr));
     let _ = std::fs::remove_dir_all(&target);

@@ -1,7 +1,9 @@
-//! Code generation, item emitters: the `eval` function, `prepare`, initial state, energies, tables
-//! and the dense solve.
+//! Code generation, item emitters: the `eval` function (split into parts of bounded
+//! size for large models), `prepare`, initial state, energies, tables and the dense
+//! solve.
 
 use super::*;
+use bgc_lang::equations::ir::VarId;
 
 impl Gen<'_> {
     pub(super) fn tables_code(&self) -> TokenStream {
@@ -25,6 +27,9 @@ impl Gen<'_> {
     }
 
     pub(super) fn eval_fn(&self) -> TokenStream {
+        if let Some(split) = self.split_eval_fn() {
+            return split;
+        }
         let mut names = Names::new();
         let (params, consts) = self.param_names(&mut names);
         let states = self.state_names(&mut names);
@@ -337,5 +342,338 @@ pub(super) fn solve_fn() -> TokenStream {
                 b[col] = s / a[col][col];
             }
         }
+    }
+}
+
+/// Causal steps per function when a large model's `eval` is split into parts: small
+/// enough that rustc and LLVM work in time linear in the model (their cost grows
+/// faster than linearly in the size of one function), large enough that the calls
+/// between parts cost nothing measurable.
+pub(super) const PART_STEPS: usize = 256;
+
+/// Models with more steps (state and output steps together) than this get a split
+/// `eval`; every smaller model keeps the single straight-line function, so its code
+/// and speed are unchanged.
+pub(super) const SPLIT_ABOVE: usize = 512;
+
+/// One function of a split `eval`.
+struct Part<'s> {
+    steps: &'s [Step],
+    /// Part of the output evaluation (runs only with `OUTPUTS`).
+    output: bool,
+    /// Leaves the part reads (its steps, and the results it writes out).
+    reads: HashSet<Leaf>,
+}
+
+/// The variables a step assigns.
+fn step_defines(step: &Step) -> Vec<VarId> {
+    match step {
+        Step::Assign { var, .. } => vec![*var],
+        Step::Linear { unknowns, .. } => unknowns.clone(),
+    }
+}
+
+fn step_leaves(step: &Step, leaves: &mut HashSet<Leaf>) {
+    let mut collect = |e: &IrExpr| {
+        e.for_each_leaf(&mut |l| {
+            leaves.insert(*l);
+        })
+    };
+    match step {
+        Step::Assign { expr, .. } => collect(expr),
+        Step::Linear { matrix, rhs, .. } => {
+            matrix.iter().flatten().for_each(&mut collect);
+            rhs.iter().for_each(&mut collect);
+        }
+    }
+}
+
+impl Gen<'_> {
+    /// `eval` of a model above [`SPLIT_ABOVE`] steps: the same steps in the same order,
+    /// cut into functions of at most [`PART_STEPS`] steps (`eval_part_N`, then
+    /// `eval_outputs_part_N`), never inlined into each other. A variable computed in
+    /// one part and read in a later one travels through one slot of a stack array
+    /// `__carried` (written once, after its step; read at the start of the reading part);
+    /// each state's derivative, each bond's effort and flow and each output is
+    /// written by the part that computes it (outputs by the last output part), so
+    /// the values and their order of evaluation are those of the single function.
+    pub(super) fn split_eval_fn(&self) -> Option<TokenStream> {
+        if self.steps.len() + self.output_steps.len() <= SPLIT_ABOVE {
+            return None;
+        }
+        let mut names = Names::new();
+        let (params, consts) = self.param_names(&mut names);
+        let states = self.state_names(&mut names);
+        let vars: Vec<Option<Ident>> = self
+            .s
+            .vars
+            .iter()
+            .map(|v| Some(names.fresh(&v.name)))
+            .collect();
+        let scope = Scope {
+            time: Some(format_ident!("t")),
+            params: params.clone(),
+            consts: consts.clone(),
+            states: states.clone(),
+            vars: vars.clone(),
+            generic: true,
+        };
+
+        let mut parts: Vec<Part> = Vec::new();
+        let state_chunks: Vec<&[Step]> = if self.steps.is_empty() {
+            vec![&[]]
+        } else {
+            self.steps.chunks(PART_STEPS).collect()
+        };
+        let output_chunks: Vec<&[Step]> = if self.output_steps.is_empty() {
+            vec![&[]]
+        } else {
+            self.output_steps.chunks(PART_STEPS).collect()
+        };
+        for (chunks, output) in [(state_chunks, false), (output_chunks, true)] {
+            for steps in chunks {
+                let mut reads = HashSet::new();
+                for step in steps {
+                    step_leaves(step, &mut reads);
+                }
+                parts.push(Part {
+                    steps,
+                    output,
+                    reads,
+                });
+            }
+        }
+        let n_vars = self.s.vars.len();
+        let mut defined_in: Vec<Option<usize>> = vec![None; n_vars];
+        for (p, part) in parts.iter().enumerate() {
+            for step in part.steps {
+                for v in step_defines(step) {
+                    if let Some(d) = defined_in.get_mut(v) {
+                        *d = Some(p);
+                    }
+                }
+            }
+        }
+        let last_state_part = parts.iter().filter(|p| !p.output).count() - 1;
+        let last_part = parts.len() - 1;
+        // Who writes each result: the state part that computes it (the last state part
+        // for one computed by no state step, outputs by the last part), which then
+        // reads it like any other leaf.
+        let state_writer = |v: VarId| match defined_in.get(v).copied().flatten() {
+            Some(p) if p <= last_state_part => p,
+            _ => last_state_part,
+        };
+        let derivative_writer: Vec<usize> = self
+            .s
+            .states
+            .iter()
+            .map(|st| state_writer(st.derivative))
+            .collect();
+        let bond_writer: Vec<(usize, usize)> = self
+            .s
+            .bonds
+            .iter()
+            .map(|b| (state_writer(b.effort), state_writer(b.flow)))
+            .collect();
+        for (st, &p) in self.s.states.iter().zip(&derivative_writer) {
+            parts[p].reads.insert(Leaf::Var(st.derivative));
+        }
+        for (b, &(pe, pf)) in self.s.bonds.iter().zip(&bond_writer) {
+            parts[pe].reads.insert(Leaf::Var(b.effort));
+            parts[pf].reads.insert(Leaf::Var(b.flow));
+        }
+        for &v in &self.s.outputs {
+            parts[last_part].reads.insert(Leaf::Var(v));
+        }
+        // One slot per variable read by a part other than the one computing it.
+        let mut slot: Vec<Option<usize>> = vec![None; n_vars];
+        let mut n_slots = 0usize;
+        for (p, part) in parts.iter().enumerate() {
+            let mut crossing: Vec<VarId> = part
+                .reads
+                .iter()
+                .filter_map(|l| match l {
+                    Leaf::Var(v) => Some(*v),
+                    _ => None,
+                })
+                .filter(|&v| matches!(defined_in.get(v).copied().flatten(), Some(d) if d != p))
+                .collect();
+            crossing.sort_unstable();
+            for v in crossing {
+                if slot[v].is_none() {
+                    slot[v] = Some(n_slots);
+                    n_slots += 1;
+                }
+            }
+        }
+
+        let n = usize_lit(self.n_states());
+        let nk = usize_lit(self.n_k());
+        let nb = usize_lit(self.s.bonds.len());
+        let ny = usize_lit(self.s.outputs.len());
+        let nv = usize_lit(n_slots);
+        let var_ts = |v: usize| match vars.get(v).and_then(|x| x.as_ref()) {
+            Some(id) => quote!(#id),
+            None => quote!(T::from(f64::NAN)),
+        };
+        let mut items = TokenStream::new();
+        let mut state_calls = TokenStream::new();
+        let mut output_calls = TokenStream::new();
+        let (mut n_state_parts, mut n_output_parts) = (0usize, 0usize);
+        for (p, part) in parts.iter().enumerate() {
+            let read_k = self.read_k(&params, &consts, &part.reads);
+            let mut prologue = TokenStream::new();
+            for (i, s) in states.iter().enumerate() {
+                if let (Some(s), true) = (s, part.reads.contains(&Leaf::State(i))) {
+                    let i = usize_lit(i);
+                    prologue.extend(quote!(let #s = x[#i];));
+                }
+            }
+            let mut imported: Vec<VarId> = part
+                .reads
+                .iter()
+                .filter_map(|l| match l {
+                    Leaf::Var(v) => Some(*v),
+                    _ => None,
+                })
+                .filter(|&v| matches!(defined_in.get(v).copied().flatten(), Some(d) if d != p))
+                .collect();
+            imported.sort_unstable();
+            for v in imported {
+                if let (Some(id), Some(s)) = (vars.get(v).and_then(|x| x.as_ref()), slot[v]) {
+                    let s = usize_lit(s);
+                    prologue.extend(quote!(let #id: T = __carried[#s];));
+                }
+            }
+            let body = self.steps_code(&scope, part.steps);
+            let mut epilogue = TokenStream::new();
+            for step in part.steps {
+                for var in step_defines(step) {
+                    if let (Some(id), Some(Some(s))) =
+                        (vars.get(var).and_then(|x| x.as_ref()), slot.get(var))
+                    {
+                        let s = usize_lit(*s);
+                        epilogue.extend(quote!(__carried[#s] = #id;));
+                    }
+                }
+            }
+            let doc;
+            if part.output {
+                let mut write_y = TokenStream::new();
+                if p == last_part {
+                    for (i, &v) in self.s.outputs.iter().enumerate() {
+                        let v = var_ts(v);
+                        let i = usize_lit(i);
+                        write_y.extend(quote!(y[#i] = #v.value();));
+                    }
+                }
+                let name = format_ident!("eval_outputs_part_{}", n_output_parts);
+                n_output_parts += 1;
+                doc = format!(" Output steps, part {n_output_parts} of `eval`.");
+                items.extend(quote! {
+                    #[doc = #doc]
+                    #[inline(never)]
+                    #[allow(unused_variables, unused_imports, unused_mut, non_snake_case, clippy::all)]
+                    fn #name<T: ::bgc_runtime::Scalar>(
+                        t: T,
+                        x: &[T; #n],
+                        k: &[f64; #nk],
+                        __carried: &mut [T; #nv],
+                        y: &mut [f64; #ny],
+                    ) {
+                        use ::bgc_runtime::Scalar;
+                        #read_k
+                        #prologue
+                        #body
+                        #epilogue
+                        #write_y
+                    }
+                });
+                output_calls.extend(quote!(Self::#name::<T>(t, x, k, &mut __carried, y);));
+            } else {
+                let mut write_dx = TokenStream::new();
+                for (i, (st, &w)) in self.s.states.iter().zip(&derivative_writer).enumerate() {
+                    if w == p {
+                        let d = var_ts(st.derivative);
+                        let i = usize_lit(i);
+                        write_dx.extend(quote!(dx[#i] = #d;));
+                    }
+                }
+                let mut write_bonds = TokenStream::new();
+                for (b, (bv, &(we, wf))) in self.s.bonds.iter().zip(&bond_writer).enumerate() {
+                    let b = usize_lit(b);
+                    if we == p {
+                        let e = var_ts(bv.effort);
+                        write_bonds.extend(quote!(effort[#b] = #e.value();));
+                    }
+                    if wf == p {
+                        let f = var_ts(bv.flow);
+                        write_bonds.extend(quote!(flow[#b] = #f.value();));
+                    }
+                }
+                let name = format_ident!("eval_part_{}", n_state_parts);
+                n_state_parts += 1;
+                doc = format!(" Causal steps, part {n_state_parts} of `eval`.");
+                items.extend(quote! {
+                    #[doc = #doc]
+                    #[inline(never)]
+                    #[allow(unused_variables, unused_imports, unused_mut, non_snake_case, clippy::all)]
+                    fn #name<T: ::bgc_runtime::Scalar, const INSTRUMENT: bool>(
+                        t: T,
+                        x: &[T; #n],
+                        k: &[f64; #nk],
+                        __carried: &mut [T; #nv],
+                        dx: &mut [T; #n],
+                        effort: &mut [f64],
+                        flow: &mut [f64],
+                    ) {
+                        use ::bgc_runtime::Scalar;
+                        #read_k
+                        #prologue
+                        #body
+                        #epilogue
+                        #write_dx
+                        if INSTRUMENT {
+                            let effort: &mut [f64; #nb] = (&mut effort[..#nb]).try_into().unwrap();
+                            let flow: &mut [f64; #nb] = (&mut flow[..#nb]).try_into().unwrap();
+                            #write_bonds
+                        }
+                    }
+                });
+                state_calls.extend(quote!(Self::#name::<T, INSTRUMENT>(t, x, k, &mut __carried, dx, effort, flow);));
+            }
+        }
+        Some(quote! {
+            /// The causal equations, in order, over values (`f64`) or dual numbers,
+            /// in parts of bounded size (the model is large). `INSTRUMENT` also
+            /// writes every bond's effort and flow; `OUTPUTS` also evaluates the
+            /// outputs.
+            #[inline(always)]
+            #[allow(unused_variables, unused_mut, clippy::all)]
+            fn eval<T: ::bgc_runtime::Scalar, const INSTRUMENT: bool, const OUTPUTS: bool>(
+                t: T,
+                x: &[T],
+                k: &[f64],
+                dx: &mut [T],
+                effort: &mut [f64],
+                flow: &mut [f64],
+                y: &mut [f64],
+            ) {
+                let x: &[T; #n] = x[..#n].try_into().unwrap();
+                let k: &[f64; #nk] = k[..#nk].try_into().unwrap();
+                let dx: &mut [T; #n] = (&mut dx[..#n]).try_into().unwrap();
+                // Variables that cross from one part to a later one; every slot is
+                // written before it is read. (No model name becomes an identifier
+                // with two leading underscores: `sanitize` merges runs of them.)
+                let mut __carried = [T::from(f64::NAN); #nv];
+                #state_calls
+                if OUTPUTS {
+                    let y: &mut [f64; #ny] = (&mut y[..#ny]).try_into().unwrap();
+                    #output_calls
+                }
+            }
+
+            #items
+        })
     }
 }
