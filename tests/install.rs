@@ -41,13 +41,13 @@ fn a_copied_bgc_builds_simulators_from_its_embedded_runtime() {
     .unwrap();
     let cache = root.join("cache");
     // The simulators are built in the test build's own target directory, so the
-    // registry crates compiled there already are reused; the runtime crate itself
-    // is compiled from the written-out copy.
+    // registry crates compiled there with the same features are reused; the runtime
+    // crate itself is compiled from the written-out copy.
     let target = Path::new(env!("CARGO_BIN_EXE_bgc"))
         .parent()
         .and_then(Path::parent)
         .unwrap()
-        .join("bgc-install-test");
+        .to_path_buf();
     let out = Command::new(&bgc)
         .args(["activity", "msd.bg", "--t-end", "2"])
         .current_dir(&root)
