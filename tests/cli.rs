@@ -642,6 +642,13 @@ fn a_hostile_model_path_adds_nothing_to_the_generated_crate() {
         .arg("-o")
         .arg(&krate)
         .env("CARGO", "true")
+        // A target directory of its own (no cached binary), and the runtime alone as
+        // the dependency (the layout of an installed bgc).
+        .env("BGC_TARGET_DIR", root.join("target"))
+        .env(
+            "BGC_RUNTIME_PATH",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/runtime"),
+        )
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "cargo did nothing: no binary");
@@ -661,7 +668,12 @@ fn a_hostile_model_path_adds_nothing_to_the_generated_crate() {
     let written = std::fs::read_to_string(&manifest).unwrap();
     assert!(meta.status.success(), "{written}\n{}", text(&meta.stderr));
     let meta: serde_json::Value = serde_json::from_slice(&meta.stdout).unwrap();
-    let package = &meta["packages"][0];
+    let package = meta["packages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "bgc-sim-msd")
+        .unwrap_or_else(|| panic!("{written}"));
     let deps: Vec<&str> = package["dependencies"]
         .as_array()
         .unwrap()
