@@ -448,7 +448,7 @@ impl Gen<'_> {
         for (p, part) in parts.iter().enumerate() {
             for step in part.steps {
                 for v in step_defines(step) {
-                    if let Some(d) = defined_in.get_mut(v) {
+                    if let Some(d) = defined_in.get_mut(v.0) {
                         *d = Some(p);
                     }
                 }
@@ -459,7 +459,7 @@ impl Gen<'_> {
         // Who writes each result: the state part that computes it (the last state part
         // for one computed by no state step, outputs by the last part), which then
         // reads it like any other leaf.
-        let state_writer = |v: VarId| match defined_in.get(v).copied().flatten() {
+        let state_writer = |v: VarId| match defined_in.get(v.0).copied().flatten() {
             Some(p) if p <= last_state_part => p,
             _ => last_state_part,
         };
@@ -496,12 +496,12 @@ impl Gen<'_> {
                     Leaf::Var(v) => Some(*v),
                     _ => None,
                 })
-                .filter(|&v| matches!(defined_in.get(v).copied().flatten(), Some(d) if d != p))
+                .filter(|&v| matches!(defined_in.get(v.0).copied().flatten(), Some(d) if d != p))
                 .collect();
             crossing.sort_unstable();
             for v in crossing {
-                if slot[v].is_none() {
-                    slot[v] = Some(n_slots);
+                if slot[v.0].is_none() {
+                    slot[v.0] = Some(n_slots);
                     n_slots += 1;
                 }
             }
@@ -512,7 +512,7 @@ impl Gen<'_> {
         let nb = usize_lit(self.s.bonds.len());
         let ny = usize_lit(self.s.outputs.len());
         let nv = usize_lit(n_slots);
-        let var_ts = |v: usize| match vars.get(v).and_then(|x| x.as_ref()) {
+        let var_ts = |v: VarId| match vars.get(v.0).and_then(|x| x.as_ref()) {
             Some(id) => quote!(#id),
             None => quote!(T::from(f64::NAN)),
         };
@@ -524,7 +524,7 @@ impl Gen<'_> {
             let read_k = self.read_k(&params, &consts, &part.reads);
             let mut prologue = TokenStream::new();
             for (i, s) in states.iter().enumerate() {
-                if let (Some(s), true) = (s, part.reads.contains(&Leaf::State(i))) {
+                if let (Some(s), true) = (s, part.reads.contains(&Leaf::State(StateId(i)))) {
                     let i = usize_lit(i);
                     prologue.extend(quote!(let #s = x[#i];));
                 }
@@ -536,11 +536,11 @@ impl Gen<'_> {
                     Leaf::Var(v) => Some(*v),
                     _ => None,
                 })
-                .filter(|&v| matches!(defined_in.get(v).copied().flatten(), Some(d) if d != p))
+                .filter(|&v| matches!(defined_in.get(v.0).copied().flatten(), Some(d) if d != p))
                 .collect();
             imported.sort_unstable();
             for v in imported {
-                if let (Some(id), Some(s)) = (vars.get(v).and_then(|x| x.as_ref()), slot[v]) {
+                if let (Some(id), Some(s)) = (vars.get(v.0).and_then(|x| x.as_ref()), slot[v.0]) {
                     let s = usize_lit(s);
                     prologue.extend(quote!(let #id: T = __carried[#s];));
                 }
@@ -550,7 +550,7 @@ impl Gen<'_> {
             for step in part.steps {
                 for var in step_defines(step) {
                     if let (Some(id), Some(Some(s))) =
-                        (vars.get(var).and_then(|x| x.as_ref()), slot.get(var))
+                        (vars.get(var.0).and_then(|x| x.as_ref()), slot.get(var.0))
                     {
                         let s = usize_lit(*s);
                         epilogue.extend(quote!(__carried[#s] = #id;));
