@@ -138,3 +138,72 @@ fn quarter_car_loses_its_tyre_damper() {
     assert!(!text.contains("R tyre__damper"), "{text}");
     assert!(text.contains("tyre__spring"), "{text}");
 }
+
+/// The emitted model with the input's path in the first header line replaced by its
+/// file name, so that the snapshot does not depend on where the tree is.
+fn emitted(case: &str, extra: &[&str]) -> String {
+    let input = root().join(format!("tests/reduce/{case}.bg"));
+    let out = tmp(&format!("table_{case}.bg"));
+    reduce(&input, &out, extra);
+    std::fs::read_to_string(&out)
+        .unwrap()
+        .replace(input.to_str().unwrap(), &format!("{case}.bg"))
+}
+
+/// One hand-made model per case of Tables 4.1 and 4.2 (the header comment of each
+/// says what the analysis must find); the snapshot is the whole emitted `.bg`: the
+/// conditioned bonds with their RAs, the replacement, what was removed, and the kept
+/// model.
+#[test]
+fn each_table_4_1_and_4_2_case_gives_its_reduced_graph() {
+    for case in [
+        // Table 4.1 i, case B: inactive at a 1-junction, far side a 0-junction -> MSf.
+        "two_oscillators",
+        // Table 4.1 i, case A: inactive at a 0-junction, far side a 1-junction -> MSe.
+        "effort_at_0_junction",
+        // Table 4.1 i: inactive at both ends -> the bond is removed.
+        "inactive_both_ends",
+        // Table 4.1 ii/iii: far side an element -> a trivial driven partition, removed.
+        "small_damper",
+        // Table 4.2: far side a 2-port chain, flow carried -> MSf through the TF.
+        "flow_through_lever",
+        // Table 4.2: far side a 2-port chain, effort carried -> MSe through the TF.
+        "effort_through_lever",
+    ] {
+        let text = emitted(case, &["--no-validate"]);
+        insta::assert_snapshot!(format!("table_case_{case}"), text);
+    }
+}
+
+/// The RA lines of a reduced model's header, the element names made neutral so that a
+/// model and its dual image can be compared.
+fn conditioned_ra(text: &str) -> Vec<String> {
+    text.lines()
+        .filter(|l| l.starts_with("// conditioned "))
+        .map(|l| {
+            l.split(": ")
+                .nth(1)
+                .unwrap()
+                .split(", ")
+                .map(|part| part.split(" at ").next().unwrap().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .collect()
+}
+
+/// Independent check of the runs behind the snapshots: each effort case is the exact
+/// dual (0/1, e/f, I/C swapped, dual parameters) of a flow case, so every bond carries
+/// the power of its image and the conditioned RAs must agree.
+#[test]
+fn dual_table_cases_have_the_same_relative_activities() {
+    for (flow_case, effort_case) in [
+        ("two_oscillators", "effort_at_0_junction"),
+        ("flow_through_lever", "effort_through_lever"),
+    ] {
+        let a = conditioned_ra(&emitted(flow_case, &["--no-validate"]));
+        let b = conditioned_ra(&emitted(effort_case, &["--no-validate"]));
+        assert!(!a.is_empty(), "{flow_case}: nothing conditioned");
+        assert_eq!(a, b, "{flow_case} vs {effort_case}");
+    }
+}
