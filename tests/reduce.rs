@@ -207,3 +207,90 @@ fn dual_table_cases_have_the_same_relative_activities() {
         assert_eq!(a, b, "{flow_case} vs {effort_case}");
     }
 }
+
+/// Bond name -> activity, and the largest RA of a conditioned bond end, from
+/// `bgc activity --interpret --json`.
+fn bond_activities(model: &Path) -> (std::collections::BTreeMap<String, f64>, f64) {
+    let out = bgc(&["activity", model.to_str().unwrap(), "--interpret", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let largest_inactive_ra = report["conditioned"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["ends"].as_array().unwrap())
+        .filter(|end| end["inactive"].as_bool().unwrap())
+        .map(|end| end["ra"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    let activities = report["bonds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| {
+            (
+                b["name"].as_str().unwrap().to_string(),
+                b["activity"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    (activities, largest_inactive_ra)
+}
+
+/// The largest relative residual sum (RS / integral |y_full|) of the validation table.
+fn largest_relative_residual(validation: &str) -> f64 {
+    let mut rows = validation
+        .lines()
+        .skip_while(|l| !l.starts_with("output "))
+        .skip(1)
+        .take_while(|l| l.split_whitespace().count() == 5)
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse::<f64>().unwrap())
+        .peekable();
+    assert!(rows.peek().is_some(), "no validation rows:\n{validation}");
+    rows.fold(0.0, f64::max)
+}
+
+/// The reduced model's kept bonds carry the full model's activities, within the
+/// residual sums: a bond's activity integrates |e f|, whose relative change is at most
+/// the sum of the relative changes of its effort and its flow, each of the order of the
+/// outputs' relative residual sums, plus the terms the reduction dropped from the
+/// junction sums (each at most the largest RA of a conditioned bond end, relative to
+/// the junction's largest activity). The bound is 3 times the largest relative residual
+/// (outputs may be displacements while the bonds carry velocities) plus that RA. A
+/// reduction that dropped an active part would move the kept activities by far more.
+#[test]
+fn kept_bonds_keep_the_full_models_activities_within_the_residual_sums() {
+    for model in [
+        "tests/reduce/two_oscillators.bg",
+        "tests/reduce/flow_through_lever.bg",
+        "tests/reduce/small_damper.bg",
+        "tests/reduce/effort_at_0_junction.bg",
+        "models/quarter_car.bg",
+    ] {
+        let input = root().join(model);
+        let out = tmp(&format!(
+            "kept_{}",
+            input.file_name().unwrap().to_str().unwrap()
+        ));
+        let validation = reduce(&input, &out, &[]);
+        let (full, largest_inactive_ra) = bond_activities(&input);
+        let (reduced, _) = bond_activities(&out);
+        let bound = 3.0 * largest_relative_residual(&validation) + largest_inactive_ra;
+        assert!(!reduced.is_empty(), "{model}: no bonds kept");
+        for (name, a_reduced) in &reduced {
+            // The emitted model writes hierarchical names as identifiers.
+            let full_name = name.replace("__", ".");
+            let a_full = full
+                .get(&full_name)
+                .unwrap_or_else(|| panic!("{model}: kept bond {name} not in the full model"));
+            let change = (a_reduced - a_full).abs() / a_full;
+            assert!(
+                change <= bound,
+                "{model}: bond {name}: activity {a_full} -> {a_reduced} (relative change {change:.3e} > {bound:.3e})"
+            );
+        }
+    }
+}
