@@ -294,3 +294,53 @@ fn kept_bonds_keep_the_full_models_activities_within_the_residual_sums() {
         }
     }
 }
+
+/// Truck, default point: the flexible group's largest RA (about 0.07, on the first
+/// mode's coupling at the load point) is above the threshold, so the first mode stays
+/// with its mass, spring and couplings, and the group survives; only the second mode,
+/// inactive at every junction it touches (RA <= 0.008), goes. At the inactive point of
+/// issue 15 (flexible max RA about 0.02) both modes and the group go.
+#[test]
+fn truck_keeps_its_first_flexible_mode_at_the_default_point_only() {
+    let input = root().join("models/truck.bg");
+    let default = tmp("truck_default.bg");
+    reduce(&input, &default, &["--no-validate"]);
+    let text = std::fs::read_to_string(&default).unwrap();
+    for kept in [
+        "I frame__mode_mass_1 =",
+        "C frame__mode_spring_1 =",
+        "output mode_1 = frame__mode_spring_1.q;",
+        "    group flexible = [frame__mode_1, frame__mode_mass_1, frame__mode_spring_1,",
+    ] {
+        assert!(text.contains(kept), "{kept} missing:\n{text}");
+    }
+    assert!(text.contains("// removed set of partitions [2, 3, 4] (driven by [0], drives nothing else): frame.mode[2],"), "{text}");
+    assert!(!text.contains("frame__mode_mass_2"), "{text}");
+
+    let inactive = tmp("truck_inactive.bg");
+    reduce(
+        &input,
+        &inactive,
+        &[
+            "--no-validate",
+            "--set",
+            "A=0.05",
+            "--set",
+            "lambda=18",
+            "--set",
+            "m_L=650",
+        ],
+    );
+    let text = std::fs::read_to_string(&inactive).unwrap();
+    for gone in [
+        "frame__mode_mass_1",
+        "frame__mode_spring_1",
+        "frame__mode_mass_2",
+    ] {
+        assert!(!text.contains(gone), "{gone} kept:\n{text}");
+    }
+    assert!(
+        text.contains("// group `flexible` dropped: all its elements were removed"),
+        "{text}"
+    );
+}
