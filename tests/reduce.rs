@@ -138,3 +138,209 @@ fn quarter_car_loses_its_tyre_damper() {
     assert!(!text.contains("R tyre__damper"), "{text}");
     assert!(text.contains("tyre__spring"), "{text}");
 }
+
+/// The emitted model with the input's path in the first header line replaced by its
+/// file name, so that the snapshot does not depend on where the tree is.
+fn emitted(case: &str, extra: &[&str]) -> String {
+    let input = root().join(format!("tests/reduce/{case}.bg"));
+    let out = tmp(&format!("table_{case}.bg"));
+    reduce(&input, &out, extra);
+    std::fs::read_to_string(&out)
+        .unwrap()
+        .replace(input.to_str().unwrap(), &format!("{case}.bg"))
+}
+
+/// One hand-made model per case of Tables 4.1 and 4.2 (the header comment of each
+/// says what the analysis must find); the snapshot is the whole emitted `.bg`: the
+/// conditioned bonds with their RAs, the replacement, what was removed, and the kept
+/// model.
+#[test]
+fn each_table_4_1_and_4_2_case_gives_its_reduced_graph() {
+    for case in [
+        // Table 4.1 i, case B: inactive at a 1-junction, far side a 0-junction -> MSf.
+        "two_oscillators",
+        // Table 4.1 i, case A: inactive at a 0-junction, far side a 1-junction -> MSe.
+        "effort_at_0_junction",
+        // Table 4.1 i: inactive at both ends -> the bond is removed.
+        "inactive_both_ends",
+        // Table 4.1 ii/iii: far side an element -> a trivial driven partition, removed.
+        "small_damper",
+        // Table 4.2: far side a 2-port chain, flow carried -> MSf through the TF.
+        "flow_through_lever",
+        // Table 4.2: far side a 2-port chain, effort carried -> MSe through the TF.
+        "effort_through_lever",
+    ] {
+        let text = emitted(case, &["--no-validate"]);
+        insta::assert_snapshot!(format!("table_case_{case}"), text);
+    }
+}
+
+/// The RA lines of a reduced model's header, the element names made neutral so that a
+/// model and its dual image can be compared.
+fn conditioned_ra(text: &str) -> Vec<String> {
+    text.lines()
+        .filter(|l| l.starts_with("// conditioned "))
+        .map(|l| {
+            l.split(": ")
+                .nth(1)
+                .unwrap()
+                .split(", ")
+                .map(|part| part.split(" at ").next().unwrap().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .collect()
+}
+
+/// Independent check of the runs behind the snapshots: each effort case is the exact
+/// dual (0/1, e/f, I/C swapped, dual parameters) of a flow case, so every bond carries
+/// the power of its image and the conditioned RAs must agree.
+#[test]
+fn dual_table_cases_have_the_same_relative_activities() {
+    for (flow_case, effort_case) in [
+        ("two_oscillators", "effort_at_0_junction"),
+        ("flow_through_lever", "effort_through_lever"),
+    ] {
+        let a = conditioned_ra(&emitted(flow_case, &["--no-validate"]));
+        let b = conditioned_ra(&emitted(effort_case, &["--no-validate"]));
+        assert!(!a.is_empty(), "{flow_case}: nothing conditioned");
+        assert_eq!(a, b, "{flow_case} vs {effort_case}");
+    }
+}
+
+/// Bond name -> activity, and the largest RA of a conditioned bond end, from
+/// `bgc activity --interpret --json`.
+fn bond_activities(model: &Path) -> (std::collections::BTreeMap<String, f64>, f64) {
+    let out = bgc(&["activity", model.to_str().unwrap(), "--interpret", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let largest_inactive_ra = report["conditioned"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["ends"].as_array().unwrap())
+        .filter(|end| end["inactive"].as_bool().unwrap())
+        .map(|end| end["ra"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    let activities = report["bonds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| {
+            (
+                b["name"].as_str().unwrap().to_string(),
+                b["activity"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    (activities, largest_inactive_ra)
+}
+
+/// The largest relative residual sum (RS / integral |y_full|) of the validation table.
+fn largest_relative_residual(validation: &str) -> f64 {
+    let mut rows = validation
+        .lines()
+        .skip_while(|l| !l.starts_with("output "))
+        .skip(1)
+        .take_while(|l| l.split_whitespace().count() == 5)
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse::<f64>().unwrap())
+        .peekable();
+    assert!(rows.peek().is_some(), "no validation rows:\n{validation}");
+    rows.fold(0.0, f64::max)
+}
+
+/// The reduced model's kept bonds carry the full model's activities, within the
+/// residual sums: a bond's activity integrates |e f|, whose relative change is at most
+/// the sum of the relative changes of its effort and its flow, each of the order of the
+/// outputs' relative residual sums, plus the terms the reduction dropped from the
+/// junction sums (each at most the largest RA of a conditioned bond end, relative to
+/// the junction's largest activity). The bound is 3 times the largest relative residual
+/// (outputs may be displacements while the bonds carry velocities) plus that RA. A
+/// reduction that dropped an active part would move the kept activities by far more.
+#[test]
+fn kept_bonds_keep_the_full_models_activities_within_the_residual_sums() {
+    for model in [
+        "tests/reduce/two_oscillators.bg",
+        "tests/reduce/flow_through_lever.bg",
+        "tests/reduce/small_damper.bg",
+        "tests/reduce/effort_at_0_junction.bg",
+        "models/quarter_car.bg",
+    ] {
+        let input = root().join(model);
+        let out = tmp(&format!(
+            "kept_{}",
+            input.file_name().unwrap().to_str().unwrap()
+        ));
+        let validation = reduce(&input, &out, &[]);
+        let (full, largest_inactive_ra) = bond_activities(&input);
+        let (reduced, _) = bond_activities(&out);
+        let bound = 3.0 * largest_relative_residual(&validation) + largest_inactive_ra;
+        assert!(!reduced.is_empty(), "{model}: no bonds kept");
+        for (name, a_reduced) in &reduced {
+            // The emitted model writes hierarchical names as identifiers.
+            let full_name = name.replace("__", ".");
+            let a_full = full
+                .get(&full_name)
+                .unwrap_or_else(|| panic!("{model}: kept bond {name} not in the full model"));
+            let change = (a_reduced - a_full).abs() / a_full;
+            assert!(
+                change <= bound,
+                "{model}: bond {name}: activity {a_full} -> {a_reduced} (relative change {change:.3e} > {bound:.3e})"
+            );
+        }
+    }
+}
+
+/// Truck, default point: the flexible group's largest RA (about 0.07, on the first
+/// mode's coupling at the load point) is above the threshold, so the first mode stays
+/// with its mass, spring and couplings, and the group survives; only the second mode,
+/// inactive at every junction it touches (RA <= 0.008), goes. At the inactive point of
+/// issue 15 (flexible max RA about 0.02) both modes and the group go.
+#[test]
+fn truck_keeps_its_first_flexible_mode_at_the_default_point_only() {
+    let input = root().join("models/truck.bg");
+    let default = tmp("truck_default.bg");
+    reduce(&input, &default, &["--no-validate"]);
+    let text = std::fs::read_to_string(&default).unwrap();
+    for kept in [
+        "I frame__mode_mass_1 =",
+        "C frame__mode_spring_1 =",
+        "output mode_1 = frame__mode_spring_1.q;",
+        "    group flexible = [frame__mode_1, frame__mode_mass_1, frame__mode_spring_1,",
+    ] {
+        assert!(text.contains(kept), "{kept} missing:\n{text}");
+    }
+    assert!(text.contains("// removed set of partitions [2, 3, 4] (driven by [0], drives nothing else): frame.mode[2],"), "{text}");
+    assert!(!text.contains("frame__mode_mass_2"), "{text}");
+
+    let inactive = tmp("truck_inactive.bg");
+    reduce(
+        &input,
+        &inactive,
+        &[
+            "--no-validate",
+            "--set",
+            "A=0.05",
+            "--set",
+            "lambda=18",
+            "--set",
+            "m_L=650",
+        ],
+    );
+    let text = std::fs::read_to_string(&inactive).unwrap();
+    for gone in [
+        "frame__mode_mass_1",
+        "frame__mode_spring_1",
+        "frame__mode_mass_2",
+    ] {
+        assert!(!text.contains(gone), "{gone} kept:\n{text}");
+    }
+    assert!(
+        text.contains("// group `flexible` dropped: all its elements were removed"),
+        "{text}"
+    );
+}
