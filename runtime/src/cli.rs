@@ -1110,5 +1110,4 @@ mod tests {
             assert!(text.len() <= format!("{v:e}").len(), "{text}");
         }
     }
-
 }

@@ -319,9 +319,7 @@ struct Bars {
 fn distinct_groups(report: &ActivityReport) -> Vec<(String, &crate::activity::GroupActivity)> {
     let mut shown: Vec<(String, &crate::activity::GroupActivity)> = Vec::new();
     for g in &report.groups {
-        let duplicate = shown
-            .iter()
-            .any(|(_, s)| g.same_as.contains(&s.group));
+        let duplicate = shown.iter().any(|(_, s)| g.same_as.contains(&s.group));
         if duplicate {
             continue;
         }

@@ -11,8 +11,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use bgc_runtime::suggest::closest;
 use bgc_runtime::plot::{split_unit, write_time_plot, Series};
+use bgc_runtime::suggest::closest;
 
 use super::fit::Table;
 
