@@ -1,19 +1,9 @@
 //! The `bgc` command as a user runs it: exit codes, messages with file:line:column,
 //! machine-readable output, and a simulation checked against its closed form.
 
+mod common;
+use common::{bgc, text};
 use std::process::{Command, Output};
-
-fn bgc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
 
 fn temp_file(name: &str, contents: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-cli-{}", std::process::id()));

@@ -2,8 +2,10 @@
 //! known constant, the rigid against the flexible truck checked against the same
 //! comparison of the hand-written reference trucks, the CSV, and bad input.
 
+mod common;
+use common::text;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use bgc_reference_models::truck::Truck;
 use bgc_runtime::compare::{compare, Side};
@@ -23,19 +25,9 @@ fn bgc(args: &[&str]) -> Output {
     bgc_compiled(&words)
 }
 
-/// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
-/// use into the shared target directory, then cached).
-fn bgc_compiled(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
+// use into the shared target directory, then cached).
+use common::bgc as bgc_compiled;
 
 fn temp_file(name: &str, contents: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-compare-{}", std::process::id()));

@@ -1,19 +1,8 @@
 //! `bgc design`, `bgc fit` and `bgc zone` as a user runs them: CSV in and out, exit
 //! codes and messages for bad input, a zone search reused and scored without new runs.
 
-use std::process::{Command, Output};
-
-fn bgc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+mod common;
+use common::{bgc, text};
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-doe-{}-{name}", std::process::id()));

@@ -2,12 +2,10 @@
 //! cargo's target directory (where `cargo install` puts it) writes out the runtime it
 //! embeds and builds its simulators against that copy, never against the workspace.
 
+mod common;
+use common::text;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
 
 /// The simulator crate under `crates` whose `runtime` link points into `cache`, and
 /// where that link points (other runs' crates may sit beside it).

@@ -4,9 +4,11 @@
 //! hand-written reference model's Jacobian, the free-free beam construct against
 //! `bgc beam`, and the errors of bad operating points.
 
+mod common;
+use common::text;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use bgc_lang::interpret::Interpreter;
 use bgc_reference_models::beam_vehicle::BeamVehicle;
@@ -27,19 +29,9 @@ fn bgc(args: &[&str]) -> Output {
     bgc_compiled(&words)
 }
 
-/// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
-/// use into the shared target directory, then cached).
-fn bgc_compiled(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
+// use into the shared target directory, then cached).
+use common::bgc as bgc_compiled;
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-linearize-{}-{name}", std::process::id()));

@@ -3,20 +3,9 @@
 //! the number of series, and that the drawn points are the data (an affine image of
 //! the CSV's numbers).
 
+mod common;
+use common::{bgc, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bgc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-plot-{name}-{}", std::process::id()));

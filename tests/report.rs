@@ -1,20 +1,9 @@
 //! Output built for scripts and snapshot tests: `bgc equations --json` positions that
 //! do not move with the layout, hidden characters escaped, and `bgc equilibrium`.
 
+mod common;
+use common::{bgc, text};
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn bgc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-report-{name}-{}", std::process::id()));

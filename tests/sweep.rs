@@ -7,8 +7,10 @@
 //! runs the `bgc` binary with `--interpret` (one process to kill), and one test builds
 //! and runs the compiled simulator as a user does.
 
+mod common;
+use common::{bgc, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode, Output, Stdio};
+use std::process::{Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
 use bgc_codegen_example::registry::ENTRIES;
@@ -56,18 +58,6 @@ fn rows(dir: &Path) -> Vec<std::collections::HashMap<String, String>> {
                 .collect()
         })
         .collect()
-}
-
-fn bgc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the bgc binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 /// `maxRA_flex` by the spec's definition (models.md), from the bond activities of a

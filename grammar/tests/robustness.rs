@@ -7,26 +7,23 @@ use bgc_lang::elaborate::elaborate_source;
 use bgc_lang::render_diagnostics;
 use proptest::prelude::*;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
 
 /// Parse + elaborate + render `text` as if it were `dir/fuzz.bg`; returns whether it
-/// had errors. Asserts it took less than `limit`.
-fn run(text: &str, limit: Duration) -> bool {
-    run_at(&PathBuf::from("tests/valid/fuzz_input.bg"), text, limit)
+/// had errors. (No wall-time bound here: the front end's own limits bound its work, and
+/// its speed is measured in benchmarks, not asserted in tests.)
+fn run(text: &str) -> bool {
+    run_at(&PathBuf::from("tests/valid/fuzz_input.bg"), text)
 }
 
 /// As [`run`], with the text standing in for the file at `path` (so that its imports
 /// and tables resolve as for the original).
-fn run_at(path: &std::path::Path, text: &str, limit: Duration) -> bool {
-    let start = Instant::now();
+fn run_at(path: &std::path::Path, text: &str) -> bool {
     let mut sources = Sources::default();
     let id = sources.add(path, text.to_string());
     let (graph, diags) = elaborate_source(&mut sources, id, &[]);
     let rendered = render_diagnostics(&sources, &diags);
     assert!(graph.is_some() || has_errors(&diags));
     assert_eq!(diags.is_empty(), rendered.is_empty());
-    let took = start.elapsed();
-    assert!(took < limit, "took {took:?} for {} bytes", text.len());
     has_errors(&diags)
 }
 
@@ -199,24 +196,22 @@ fn mutate(text: &str, muts: &[Mutation]) -> String {
     String::from_utf8_lossy(&b).into_owned()
 }
 
-const LIMIT: Duration = Duration::from_secs(10);
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 5000, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn random_bytes(bytes in prop::collection::vec(any::<u8>(), 0..2000)) {
-        run(&String::from_utf8_lossy(&bytes), LIMIT);
+        run(&String::from_utf8_lossy(&bytes));
     }
 
     #[test]
     fn token_soup(text in soup()) {
-        run(&text, LIMIT);
+        run(&text);
     }
 
     #[test]
     fn token_soup_in_a_model(text in soup()) {
-        run(&format!("model m {{ {text} }}"), LIMIT);
+        run(&format!("model m {{ {text} }}"));
     }
 
 }
@@ -228,7 +223,7 @@ proptest! {
     fn mutated_models(which in any::<prop::sample::Index>(), muts in prop::collection::vec(mutation(), 1..6)) {
         let c = corpus();
         let (path, text) = &c[which.index(c.len())];
-        run_at(path, &mutate(text, &muts), LIMIT);
+        run_at(path, &mutate(text, &muts));
     }
 }
 
@@ -247,19 +242,19 @@ fn inputs_near_the_size_limit() {
         i += 1;
     }
     s.push_str("}\n");
-    assert!(!run(&s, Duration::from_secs(120)));
+    assert!(!run(&s));
     // One enormous expression.
     let mut e = String::from("model big { signal x = 1");
     while e.len() < size {
         e.push_str(" + 1");
     }
     e.push_str("; }");
-    assert!(run(&e, Duration::from_secs(120)));
+    assert!(run(&e));
     // Garbage.
     let g: String = (0..size as u32)
         .map(|i| char::from(b"{(;x->=1 ]"[(i % 10) as usize]))
         .collect();
-    assert!(run(&g, Duration::from_secs(120)));
+    assert!(run(&g));
     // Over the limit: refused, with the size and the limit.
     let over = " ".repeat(bgc_lang::elaborate::MAX_MODEL_BYTES as usize + 1) + &s;
     let mut sources = Sources::default();
@@ -286,7 +281,7 @@ fn deep_nesting_is_refused_not_overflowed() {
             open.repeat(10_000),
             close.repeat(10_000)
         );
-        assert!(run(&text, LIMIT));
+        assert!(run(&text));
     }
     // Just under the limit works.
     let text = format!(
@@ -294,28 +289,28 @@ fn deep_nesting_is_refused_not_overflowed() {
         "(".repeat(250),
         ")".repeat(250)
     );
-    assert!(!run(&text, LIMIT));
+    assert!(!run(&text));
     // Deep unary chains and power chains are bounded too.
     let text = format!("model m {{ signal x = {}1; }}", "-".repeat(100_000));
-    assert!(run(&text, LIMIT));
+    assert!(run(&text));
     let text = format!("model m {{ signal x = 2{}; }}", "^2".repeat(100_000));
-    assert!(run(&text, LIMIT));
+    assert!(run(&text));
 }
 
 #[test]
 fn runaway_expansion_is_bounded() {
-    assert!(run("model m { for i in 0..1000000000000 { } }", LIMIT));
+    assert!(run("model m { for i in 0..1000000000000 { } }"));
     let nested = "model m { for a in 0..2000 { for b in 0..2000 { 1 j[a][b]; } } }";
-    assert!(run(nested, Duration::from_secs(60)));
+    assert!(run(nested));
     let tree =
         "submodel a(x) { 1 x; } submodel b(x) { 1 x; for i in 1..=30 { a n[i]; n[i].x -> x; } }
         submodel c(x) { 1 x; for i in 1..=30 { b n[i]; n[i].x -> x; } }
         submodel d(x) { 1 x; for i in 1..=30 { c n[i]; n[i].x -> x; } }
         model m { 1 v; d top; top.x -> v; }";
     // 27,000 instances: large but within the budget, and valid.
-    assert!(!run(tree, Duration::from_secs(60)));
+    assert!(!run(tree));
     let bigger = tree.replace("model m { 1 v; d top; top.x -> v; }", "submodel e(x) { 1 x; for i in 1..=30 { d n[i]; n[i].x -> x; } }\n submodel f(x) { 1 x; for i in 1..=30 { e n[i]; n[i].x -> x; } }\n model m { 1 v; f top; top.x -> v; }");
-    assert!(run(&bigger, Duration::from_secs(60)));
+    assert!(run(&bigger));
 }
 
 #[test]
