@@ -26,10 +26,9 @@ impl Gen<'_> {
         out
     }
 
-    pub(super) fn eval_fn(&self) -> TokenStream {
-        if let Some(split) = self.split_eval_fn() {
-            return split;
-        }
+    /// The names `eval` and its split parts use: parameters, constants, states and
+    /// every variable, in one namespace, generic over `T`.
+    fn eval_scope(&self) -> Scope {
         let mut names = Names::new();
         let (params, consts) = self.param_names(&mut names);
         let states = self.state_names(&mut names);
@@ -39,14 +38,23 @@ impl Gen<'_> {
             .iter()
             .map(|v| Some(names.fresh(&v.name)))
             .collect();
-        let scope = Scope {
+        Scope {
             time: Some(format_ident!("t")),
-            params: params.clone(),
-            consts: consts.clone(),
-            states: states.clone(),
-            vars: vars.clone(),
+            params,
+            consts,
+            states,
+            vars,
             generic: true,
-        };
+        }
+    }
+
+    pub(super) fn eval_fn(&self) -> TokenStream {
+        if let Some(split) = self.split_eval_fn() {
+            return split;
+        }
+        let scope = self.eval_scope();
+        let (params, consts, states, vars) =
+            (&scope.params, &scope.consts, &scope.states, &scope.vars);
         let mut used = HashSet::new();
         let mut collect = |e: &IrExpr| {
             e.for_each_leaf(&mut |l| {
@@ -64,7 +72,7 @@ impl Gen<'_> {
         }
         let n = usize_lit(self.n_states());
         let nk = usize_lit(self.n_k());
-        let read_k = self.read_k(&params, &consts, &used);
+        let read_k = self.read_k(params, consts, &used);
         let mut read_x = TokenStream::new();
         for (i, s) in states.iter().enumerate() {
             if let (Some(s), true) = (s, used.contains(&Leaf::State(StateId(i)))) {
@@ -401,23 +409,9 @@ impl Gen<'_> {
         if self.steps.len() + self.output_steps.len() <= SPLIT_ABOVE {
             return None;
         }
-        let mut names = Names::new();
-        let (params, consts) = self.param_names(&mut names);
-        let states = self.state_names(&mut names);
-        let vars: Vec<Option<Ident>> = self
-            .s
-            .vars
-            .iter()
-            .map(|v| Some(names.fresh(&v.name)))
-            .collect();
-        let scope = Scope {
-            time: Some(format_ident!("t")),
-            params: params.clone(),
-            consts: consts.clone(),
-            states: states.clone(),
-            vars: vars.clone(),
-            generic: true,
-        };
+        let scope = self.eval_scope();
+        let (params, consts, states, vars) =
+            (&scope.params, &scope.consts, &scope.states, &scope.vars);
 
         let mut parts: Vec<Part> = Vec::new();
         let state_chunks: Vec<&[Step]> = if self.steps.is_empty() {
@@ -521,7 +515,7 @@ impl Gen<'_> {
         let mut output_calls = TokenStream::new();
         let (mut n_state_parts, mut n_output_parts) = (0usize, 0usize);
         for (p, part) in parts.iter().enumerate() {
-            let read_k = self.read_k(&params, &consts, &part.reads);
+            let read_k = self.read_k(params, consts, &part.reads);
             let mut prologue = TokenStream::new();
             for (i, s) in states.iter().enumerate() {
                 if let (Some(s), true) = (s, part.reads.contains(&Leaf::State(StateId(i)))) {
