@@ -13,34 +13,20 @@ use bgc_runtime::solve::{Initial, Method, Output as Sampling, SolveOptions};
 use bgc_runtime::Model;
 use serde_json::Value;
 
-/// `bgc ARGS`, `compare` and `linearize` with the interpreter (`--interpret` after the
-/// subcommand): the checks of
-/// the numbers, which do not depend on the backend, without a compiled simulator per
-/// model; [`bgc_compiled`] runs the default backend.
-fn bgc(args: &[&str]) -> Output {
-    let mut words = args.to_vec();
-    if matches!(words.first(), Some(&"compare") | Some(&"linearize")) {
-        words.insert(1, "--interpret");
-    }
-    bgc_compiled(&words)
-}
-
-// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
-// use into the shared target directory, then cached).
-use common::bgc as bgc_compiled;
+// `bgc` runs `compare` and `linearize` on the interpreter: the checks of the numbers,
+// which do not depend on the backend, need no compiled simulator per model.
+// `bgc_compiled` runs the default backend (the compiled simulator, built on first use
+// into the shared target directory, then cached).
+use common::{bgc as bgc_compiled, bgc_interpreted as bgc};
 
 fn temp_file(name: &str, contents: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-compare-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
+    let path = common::temp_dir("compare", name).join(name);
     std::fs::write(&path, contents).unwrap();
     path
 }
 
 fn json_ok(args: &[&str]) -> Vec<Value> {
-    let out = bgc(args);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&out.stdout)))
+    common::json_of(&bgc(args))
 }
 
 fn field(v: &Value, name: &str) -> f64 {
@@ -345,14 +331,7 @@ fn compiled_and_interpreted_give_the_same_residual_sums_on_the_truck() {
         "1e-10",
         "--json",
     ];
-    let compiled = bgc_compiled(&words);
-    assert_eq!(
-        compiled.status.code(),
-        Some(0),
-        "{}",
-        text(&compiled.stderr)
-    );
-    let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
+    let compiled: Vec<Value> = common::json_of(&bgc_compiled(&words));
     let interpreted = json_ok(&words);
     assert_eq!(compiled.len(), 3);
     for (c, i) in compiled.iter().zip(&interpreted) {

@@ -46,14 +46,19 @@ fn a_copied_bgc_builds_simulators_from_its_embedded_runtime() {
         .and_then(Path::parent)
         .unwrap()
         .to_path_buf();
-    let out = Command::new(&bgc)
-        .args(["activity", "msd.bg", "--t-end", "2"])
-        .current_dir(&root)
-        .env("BGC_CACHE_DIR", &cache)
-        .env("BGC_TARGET_DIR", &target)
-        .env_remove("BGC_RUNTIME_PATH")
-        .output()
-        .unwrap();
+    // The copy runs from a folder of its own, with only the cache and target
+    // directories given; nothing points it at the workspace's runtime.
+    let run_copy = || {
+        Command::new(&bgc)
+            .args(["activity", "msd.bg", "--t-end", "2"])
+            .current_dir(&root)
+            .env("BGC_CACHE_DIR", &cache)
+            .env("BGC_TARGET_DIR", &target)
+            .env_remove("BGC_RUNTIME_PATH")
+            .output()
+            .unwrap()
+    };
+    let out = run_copy();
     let err = text(&out.stderr);
     assert!(out.status.success(), "{err}");
     let report = text(&out.stdout);
@@ -73,14 +78,7 @@ fn a_copied_bgc_builds_simulators_from_its_embedded_runtime() {
     }
 
     // A second run reuses the built simulator and the written-out runtime.
-    let again = Command::new(&bgc)
-        .args(["activity", "msd.bg", "--t-end", "2"])
-        .current_dir(&root)
-        .env("BGC_CACHE_DIR", &cache)
-        .env("BGC_TARGET_DIR", &target)
-        .env_remove("BGC_RUNTIME_PATH")
-        .output()
-        .unwrap();
+    let again = run_copy();
     assert!(again.status.success(), "{}", text(&again.stderr));
     assert!(
         !text(&again.stderr).contains("compiling the simulator"),

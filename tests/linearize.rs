@@ -17,26 +17,14 @@ use bgc_runtime::Model;
 use nalgebra::DMatrix;
 use serde_json::Value;
 
-/// `bgc ARGS`, `compare` and `linearize` with the interpreter (`--interpret` after the
-/// subcommand): the checks of
-/// the numbers, which do not depend on the backend, without a compiled simulator per
-/// model; [`bgc_compiled`] runs the default backend.
-fn bgc(args: &[&str]) -> Output {
-    let mut words = args.to_vec();
-    if matches!(words.first(), Some(&"compare") | Some(&"linearize")) {
-        words.insert(1, "--interpret");
-    }
-    bgc_compiled(&words)
-}
-
-// `bgc ARGS` as given: without `--interpret`, the compiled simulator (built on first
-// use into the shared target directory, then cached).
-use common::bgc as bgc_compiled;
+// `bgc` runs `compare` and `linearize` on the interpreter: the checks of the numbers,
+// which do not depend on the backend, need no compiled simulator per model.
+// `bgc_compiled` runs the default backend (the compiled simulator, built on first use
+// into the shared target directory, then cached).
+use common::{bgc as bgc_compiled, bgc_interpreted as bgc};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-linearize-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir("linearize", name)
 }
 
 fn interpreted(path: &str, consts: &[(&str, f64)]) -> Interpreter {
@@ -458,22 +446,8 @@ fn assert_same_eigenvalues(compiled: &[(f64, f64)], interpreted: &[(f64, f64)]) 
 #[test]
 fn compiled_and_interpreted_give_the_same_eigenvalues() {
     let beam = ["linearize", "models/beam.bg", "--json"];
-    let compiled = bgc_compiled(&beam);
-    assert_eq!(
-        compiled.status.code(),
-        Some(0),
-        "{}",
-        text(&compiled.stderr)
-    );
-    let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
-    let interpreted = bgc(&beam);
-    assert_eq!(
-        interpreted.status.code(),
-        Some(0),
-        "{}",
-        text(&interpreted.stderr)
-    );
-    let interpreted: Vec<Value> = serde_json::from_slice(&interpreted.stdout).unwrap();
+    let compiled: Vec<Value> = common::json_of(&bgc_compiled(&beam));
+    let interpreted: Vec<Value> = common::json_of(&bgc(&beam));
     assert!(compiled.len() >= 4, "{compiled:?}");
     assert_same_eigenvalues(&eigenvalues(&compiled), &eigenvalues(&interpreted));
 
@@ -486,22 +460,8 @@ fn compiled_and_interpreted_give_the_same_eigenvalues() {
         "m_L=1450",
         "--json",
     ];
-    let compiled = bgc_compiled(&trucks);
-    assert_eq!(
-        compiled.status.code(),
-        Some(0),
-        "{}",
-        text(&compiled.stderr)
-    );
-    let compiled: Vec<Value> = serde_json::from_slice(&compiled.stdout).unwrap();
-    let interpreted = bgc(&trucks);
-    assert_eq!(
-        interpreted.status.code(),
-        Some(0),
-        "{}",
-        text(&interpreted.stderr)
-    );
-    let interpreted: Vec<Value> = serde_json::from_slice(&interpreted.stdout).unwrap();
+    let compiled: Vec<Value> = common::json_of(&bgc_compiled(&trucks));
+    let interpreted: Vec<Value> = common::json_of(&bgc(&trucks));
     assert_eq!(compiled.len(), interpreted.len());
     for side in ["a", "b"] {
         let pick = |pairs: &[Value]| -> Vec<Value> {

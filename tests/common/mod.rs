@@ -4,6 +4,7 @@
 // Each test binary compiles this module on its own and uses only part of it.
 #![allow(dead_code)]
 
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
 /// `bgc ARGS`, run from the workspace root (so that `models/...` paths resolve).
@@ -18,4 +19,30 @@ pub fn bgc(args: &[&str]) -> Output {
 /// Bytes of stdout or stderr as text (lossy: a test must still see broken UTF-8).
 pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// `bgc ARGS` on the interpreter: `--interpret` goes after the subcommands that
+/// otherwise build a simulator, so a test of the numbers, which do not depend on the
+/// backend, needs no compiled simulator per model.
+pub fn bgc_interpreted(args: &[&str]) -> Output {
+    let mut words = args.to_vec();
+    if matches!(words.first(), Some(&"compare") | Some(&"linearize")) {
+        words.insert(1, "--interpret");
+    }
+    bgc(&words)
+}
+
+/// The JSON a successful run printed; a failed run fails the test with its stderr.
+pub fn json_of<T: serde::de::DeserializeOwned>(out: &Output) -> T {
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&out.stdout)))
+}
+
+/// An empty folder of the system's temporary directory, named by the test binary's
+/// `prefix`, the test's `name` and the process, so that parallel runs do not meet.
+pub fn temp_dir(prefix: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgc-{prefix}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
 }
