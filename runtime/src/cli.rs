@@ -113,28 +113,16 @@ impl SolverArgs {
 
     /// The command-line words that parse back to these options.
     pub fn to_args(&self) -> Vec<OsString> {
-        let mut out: Vec<OsString> = Vec::new();
-        let mut push = |flag: &str, value: String| {
-            out.push(flag.into());
-            out.push(value.into());
-        };
-        if let Some(t) = self.t_end {
-            push("--t-end", format!("{t:?}"));
-        }
-        push("--method", value_name(&self.method));
-        push("--rtol", format!("{:?}", self.rtol));
-        push("--atol", format!("{:?}", self.atol));
-        if let Some(dt) = self.dt {
-            push("--dt", format!("{dt:?}"));
-        }
-        push("--max-steps", self.max_steps.to_string());
-        if let Some(h) = self.max_step {
-            push("--max-step", format!("{h:?}"));
-        }
-        if let Some(init) = &self.init {
-            push("--init", value_name(init));
-        }
-        out
+        let mut words = Words::default();
+        words.optional("--t-end", self.t_end.map(exact));
+        words.value("--method", value_name(&self.method));
+        words.value("--rtol", exact(self.rtol));
+        words.value("--atol", exact(self.atol));
+        words.optional("--dt", self.dt.map(exact));
+        words.value("--max-steps", self.max_steps.to_string());
+        words.optional("--max-step", self.max_step.map(exact));
+        words.optional("--init", self.init.as_ref().map(value_name));
+        words.into()
     }
 
     /// The initial condition these options ask for, the model's declaration filled in
@@ -578,31 +566,15 @@ impl SimulateArgs {
     /// re-printed from their values), so a caller that has parsed them can hand them
     /// to a simulator without re-reading its own command line.
     pub fn to_args(&self) -> Vec<OsString> {
-        let mut out: Vec<OsString> = Vec::new();
-        let mut push = |flag: &str, value: String| {
-            out.push(flag.into());
-            out.push(value.into());
-        };
-        for word in &self.set {
-            let word = parse_setting(word).map_or_else(|_| word.clone(), |s| s.to_arg());
-            push("--set", word);
-        }
-        out.extend(self.solver.to_args());
-        let mut push = |flag: &str, value: String| {
-            out.push(flag.into());
-            out.push(value.into());
-        };
+        let mut words = Words::default();
+        words.settings(&self.set);
+        words.extend(self.solver.to_args());
         if !self.columns.is_empty() {
-            push("--columns", self.columns.join(","));
+            words.value("--columns", self.columns.join(","));
         }
-        if self.every_step {
-            out.push("--every-step".into());
-        }
-        if let Some(o) = &self.output {
-            out.push("--output".into());
-            out.push(o.clone().into_os_string());
-        }
-        out
+        words.switch("--every-step", self.every_step);
+        words.optional("--output", self.output.clone());
+        words.into()
     }
 }
 
@@ -610,20 +582,66 @@ impl ActivityArgs {
     /// The command-line words that parse back to these options (see
     /// [`SimulateArgs::to_args`]).
     pub fn to_args(&self) -> Vec<OsString> {
-        let mut out = self.sim.to_args();
-        for (flag, value) in [("--from", self.from), ("--to", self.to)] {
-            if let Some(v) = value {
-                out.push(flag.into());
-                out.push(format!("{v:?}").into());
-            }
-        }
-        out.push("--threshold".into());
-        out.push(format!("{:?}", self.threshold).into());
-        if self.json {
-            out.push("--json".into());
-        }
-        out
+        let mut words = Words::default();
+        words.extend(self.sim.to_args());
+        words.optional("--from", self.from.map(exact));
+        words.optional("--to", self.to.map(exact));
+        words.value("--threshold", exact(self.threshold));
+        words.switch("--json", self.json);
+        words.into()
     }
+}
+
+/// Parsed options written back as command-line words, for a caller that hands them
+/// on to a simulator (each command's `to_args`).
+#[derive(Default)]
+pub(crate) struct Words(Vec<OsString>);
+
+impl Words {
+    /// `FLAG VALUE`.
+    pub(crate) fn value(&mut self, flag: &str, value: impl Into<OsString>) {
+        self.0.push(flag.into());
+        self.0.push(value.into());
+    }
+
+    /// `FLAG VALUE` where the option was given.
+    pub(crate) fn optional(&mut self, flag: &str, value: Option<impl Into<OsString>>) {
+        if let Some(value) = value {
+            self.value(flag, value);
+        }
+    }
+
+    /// `FLAG` where the switch is on.
+    pub(crate) fn switch(&mut self, flag: &str, on: bool) {
+        if on {
+            self.0.push(flag.into());
+        }
+    }
+
+    /// `--set NAME=VALUE` for each word: a valid setting re-printed from its value (so
+    /// it reads back exactly), an invalid one as given, for the receiver to refuse
+    /// with its own message.
+    pub(crate) fn settings(&mut self, set: &[String]) {
+        for word in set {
+            let word = parse_setting(word).map_or_else(|_| word.clone(), |s| s.to_arg());
+            self.value("--set", word);
+        }
+    }
+
+    pub(crate) fn extend(&mut self, words: Vec<OsString>) {
+        self.0.extend(words);
+    }
+}
+
+impl From<Words> for Vec<OsString> {
+    fn from(words: Words) -> Self {
+        words.0
+    }
+}
+
+/// A number in the form that parses back to the same `f64`.
+pub(crate) fn exact(value: f64) -> String {
+    format!("{value:?}")
 }
 
 /// The command-line spelling of a value-enum variant.

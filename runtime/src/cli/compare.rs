@@ -54,27 +54,17 @@ pub struct CompareArgs {
 impl CompareArgs {
     /// The command-line words that parse back to these options.
     pub fn to_args(&self) -> Vec<OsString> {
-        let mut out: Vec<OsString> = Vec::new();
-        for word in &self.set {
-            let word = super::parse_setting(word).map_or_else(|_| word.clone(), |s| s.to_arg());
-            out.extend(["--set".into(), word.into()]);
-        }
+        let mut words = super::Words::default();
+        words.settings(&self.set);
         if !self.outputs.is_empty() {
-            out.extend(["--outputs".into(), self.outputs.join(",").into()]);
+            words.value("--outputs", self.outputs.join(","));
         }
-        if self.json {
-            out.push("--json".into());
-        }
-        if let Some(csv) = &self.csv {
-            out.extend(["--csv".into(), csv.clone().into_os_string()]);
-        }
-        for (flag, label) in [("--label-a", &self.label_a), ("--label-b", &self.label_b)] {
-            if let Some(l) = label {
-                out.extend([flag.into(), l.into()]);
-            }
-        }
-        out.extend(self.solver.to_args());
-        out
+        words.switch("--json", self.json);
+        words.optional("--csv", self.csv.clone());
+        words.optional("--label-a", self.label_a.clone());
+        words.optional("--label-b", self.label_b.clone());
+        words.extend(self.solver.to_args());
+        words.into()
     }
 }
 

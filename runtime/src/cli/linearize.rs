@@ -73,34 +73,17 @@ pub struct LinearizeArgs {
 impl LinearizeArgs {
     /// The command-line words that parse back to these options.
     pub fn to_args(&self) -> Vec<OsString> {
-        let mut out: Vec<OsString> = Vec::new();
-        if self.at.is_some() {
-            out.extend(["--at".into(), "equilibrium".into()]);
-        }
-        if let Some(t) = self.at_time {
-            out.extend(["--at-time".into(), format!("{t:?}").into()]);
-        }
-        for word in &self.set {
-            let word = super::parse_setting(word).map_or_else(|_| word.clone(), |s| s.to_arg());
-            out.extend(["--set".into(), word.into()]);
-        }
-        if self.json {
-            out.push("--json".into());
-        }
-        if let Some(dir) = &self.matrices {
-            out.extend(["--matrices".into(), dir.clone().into_os_string()]);
-        }
-        for (flag, label) in [
-            ("--label", &self.label),
-            ("--label-a", &self.label_a),
-            ("--label-b", &self.label_b),
-        ] {
-            if let Some(l) = label {
-                out.extend([flag.into(), l.into()]);
-            }
-        }
-        out.extend(self.solver.to_args());
-        out
+        let mut words = super::Words::default();
+        words.optional("--at", self.at.as_ref().map(|_| "equilibrium"));
+        words.optional("--at-time", self.at_time.map(super::exact));
+        words.settings(&self.set);
+        words.switch("--json", self.json);
+        words.optional("--matrices", self.matrices.clone());
+        words.optional("--label", self.label.clone());
+        words.optional("--label-a", self.label_a.clone());
+        words.optional("--label-b", self.label_b.clone());
+        words.extend(self.solver.to_args());
+        words.into()
     }
 }
 
