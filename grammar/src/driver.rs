@@ -17,6 +17,7 @@
 use crate::diagnostic::{has_errors, render_diagnostics, Diagnostic, Sources};
 use crate::elaborate::{elaborate_file, Graph};
 use crate::equations::{derive, System};
+use crate::units::{Dimensions, UnitsPolicy};
 use std::path::{Path, PathBuf};
 
 /// How far to run the front end.
@@ -37,6 +38,8 @@ pub struct FrontEnd {
     pub graph: Option<Graph>,
     /// The causal equations (asked for, and no error in any stage).
     pub system: Option<System>,
+    /// The checked dimensions of the graph's quantities (when it elaborated).
+    pub dimensions: Option<Dimensions>,
     /// Every diagnostic found, errors and warnings.
     pub diagnostics: Vec<Diagnostic>,
 }
@@ -63,11 +66,22 @@ pub fn front_end(path: &Path, consts: &[(String, f64)], until: Until) -> FrontEn
     let mut sources = Sources::default();
     let (graph, mut diagnostics) = elaborate_file(&mut sources, path, consts);
     let graph = graph.filter(|_| !has_errors(&diagnostics));
-    let system = match (&graph, until) {
-        (Some(g), Until::System) => {
+    let dimensions = graph.as_ref().map(|g| {
+        let (dims, more) = crate::units::check(g, &sources, UnitsPolicy::process_default());
+        diagnostics.extend(more);
+        dims
+    });
+    let graph = graph.filter(|_| !has_errors(&diagnostics));
+    let system = match (&graph, &dimensions, until) {
+        (Some(g), Some(dims), Until::System) => {
             let (system, more) = derive(g);
             diagnostics.extend(more);
-            system.filter(|_| !has_errors(&diagnostics))
+            system
+                .filter(|_| !has_errors(&diagnostics))
+                .map(|mut s| {
+                    crate::units::annotate(&mut s.info, g, dims);
+                    s
+                })
         }
         _ => None,
     };
@@ -75,6 +89,7 @@ pub fn front_end(path: &Path, consts: &[(String, f64)], until: Until) -> FrontEn
         sources,
         graph,
         system,
+        dimensions,
         diagnostics,
     }
 }

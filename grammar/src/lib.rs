@@ -27,5 +27,6 @@ mod index;
 pub mod interpret;
 pub mod parse;
 pub mod reduce;
+pub mod units;
 
 pub use diagnostic::render_diagnostics;

@@ -281,6 +281,7 @@ impl<'m> PairModel<'m> {
                 .chain(outputs.iter().map(|(n, _, _)| format!("B:{n}")))
                 .collect(),
             initial_condition: InitialCondition::Given,
+            units: Default::default(),
         };
         PairModel {
             a,

@@ -74,6 +74,35 @@ pub struct ModelInfo {
     /// Where a run starts unless the caller says otherwise.
     #[serde(default)]
     pub initial_condition: InitialCondition,
+    /// The checked units of states, outputs and parameters (empty: not known).
+    #[serde(default)]
+    pub units: QuantityUnits,
+}
+
+/// The units the compiler's dimension check found, aligned with
+/// [`ModelInfo::states`], [`ModelInfo::outputs`] and [`ModelInfo::parameters`]:
+/// written in SI (`N`, `N·m`, `m/s`, `kg/m^3`, `1`), `None` where the model does not
+/// fix the dimension. A parameter's is its annotation as written (`rad/s` stays
+/// `rad/s`) or, unannotated, the inferred one. Empty vectors: not checked.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QuantityUnits {
+    #[serde(default)]
+    pub states: Vec<Option<String>>,
+    #[serde(default)]
+    pub outputs: Vec<Option<String>>,
+    #[serde(default)]
+    pub parameters: Vec<Option<String>>,
+}
+
+impl QuantityUnits {
+    /// `name [unit]` when the unit is known and not dimensionless, else `name`: the
+    /// CSV header and axis label form (`bgc plot` reads the unit back).
+    pub fn label(name: &str, unit: Option<&Option<String>>) -> String {
+        match unit {
+            Some(Some(u)) if u != "1" => format!("{name} [{u}]"),
+            _ => name.to_string(),
+        }
+    }
 }
 
 /// How a model's runs start by default.

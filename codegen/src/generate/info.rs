@@ -65,6 +65,22 @@ impl Gen<'_> {
             quote!((#n, &[#(#els),*]))
         });
         let outputs = info.outputs.iter().map(|o| str_lit(o));
+        let units = |us: &[Option<String>]| -> Vec<TokenStream> {
+            us.iter()
+                .map(|u| match u {
+                    Some(u) => {
+                        let u = str_lit(u);
+                        quote!(Some(#u))
+                    }
+                    None => quote!(None),
+                })
+                .collect()
+        };
+        let (state_units, output_units, param_units) = (
+            units(&info.units.states),
+            units(&info.units.outputs),
+            units(&info.units.parameters),
+        );
         let initial_condition = match info.initial_condition {
             bgc_runtime::InitialCondition::Given => quote!(Given),
             bgc_runtime::InitialCondition::Equilibrium => quote!(Equilibrium),
@@ -83,6 +99,9 @@ impl Gen<'_> {
                 static BONDS: &[(&str, usize, usize)] = &[#(#bonds),*];
                 static GROUPS: &[(&str, &[usize])] = &[#(#groups),*];
                 static OUTPUTS: &[&str] = &[#(#outputs),*];
+                static UNITS: [&[Option<&str>]; 3] =
+                    [&[#(#state_units),*], &[#(#output_units),*], &[#(#param_units),*]];
+                let units = |i: usize| UNITS[i].iter().map(|u| u.map(str::to_string)).collect();
                 static INFO: ::std::sync::OnceLock<ModelInfo> = ::std::sync::OnceLock::new();
                 INFO.get_or_init(|| ModelInfo {
                     name: #name.to_string(),
@@ -120,6 +139,11 @@ impl Gen<'_> {
                         .collect(),
                     outputs: OUTPUTS.iter().map(|o| o.to_string()).collect(),
                     initial_condition: ::bgc_runtime::InitialCondition::#initial_condition,
+                    units: ::bgc_runtime::QuantityUnits {
+                        states: units(0),
+                        outputs: units(1),
+                        parameters: units(2),
+                    },
                 })
             }
         }

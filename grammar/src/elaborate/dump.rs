@@ -53,7 +53,7 @@ fn table_name(g: &Graph, t: TableId) -> String {
 }
 
 /// The law of an element, its own state written `q` (C) or `p` (I).
-fn law_string(g: &Graph, kind: ElementKind, e: &GExpr) -> String {
+pub(crate) fn law_string(g: &Graph, kind: ElementKind, e: &GExpr) -> String {
     let own = if kind == ElementKind::I { "p" } else { "q" };
     print(
         e,

@@ -336,6 +336,7 @@ pub fn build(g: &Graph, c: &Causality) -> (Option<System>, Vec<Diagnostic>) {
         .collect();
     let info = ModelInfo {
         name: g.name.clone(),
+        units: Default::default(),
         initial_condition: if g.initial_equilibrium {
             bgc_runtime::InitialCondition::Equilibrium
         } else {

@@ -123,6 +123,7 @@ pub fn msd() -> System {
     let info = ModelInfo {
         name: "msd".into(),
         initial_condition: bgc_runtime::InitialCondition::Given,
+        units: Default::default(),
         states: vec![
             StateInfo {
                 name: "mass.p".into(),
@@ -281,6 +282,7 @@ pub fn lever() -> System {
     let info = ModelInfo {
         name: "lever".into(),
         initial_condition: bgc_runtime::InitialCondition::Given,
+        units: Default::default(),
         states: vec![
             StateInfo {
                 name: "mass.p".into(),
