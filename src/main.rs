@@ -19,6 +19,17 @@ struct Cli {
     /// written by others. Applies to every command that reads a model.
     #[arg(long, global = true)]
     confine: bool,
+    /// What a dimensional contradiction or an unknown unit is: `strict` (an error,
+    /// the default) or `warn` (a warning, for a model under construction; a model can
+    /// also say `units warn;`). Applies to every command that reads a model.
+    #[arg(long, global = true, value_enum, default_value_t = UnitsArg::Strict)]
+    units: UnitsArg,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum UnitsArg {
+    Strict,
+    Warn,
 }
 
 #[derive(Subcommand)]
@@ -113,6 +124,10 @@ fn main() -> ExitCode {
     };
     bgc_lang::elaborate::ReadPolicy::set_process_default(bgc_lang::elaborate::ReadPolicy {
         confine: cli.confine,
+    });
+    bgc_lang::units::UnitsPolicy::set_process_default(match cli.units {
+        UnitsArg::Strict => bgc_lang::units::UnitsPolicy::Strict,
+        UnitsArg::Warn => bgc_lang::units::UnitsPolicy::Warn,
     });
     match cli.command {
         Command::Check(args) => cmd::check::run(args),

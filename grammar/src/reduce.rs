@@ -239,6 +239,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
         groups: Vec::new(),
         tables: g.tables.clone(),
         initial_equilibrium: g.initial_equilibrium,
+        units_warn: g.units_warn,
     };
     for (e, el) in g.elements.iter().enumerate() {
         if el_gone[e] {
@@ -533,6 +534,9 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
     let mut body = String::new();
     if g.initial_equilibrium {
         body.push_str("    init equilibrium;\n");
+    }
+    if g.units_warn {
+        body.push_str("    units warn;\n");
     }
     for (i, p) in g.params.iter().enumerate() {
         let unit = p

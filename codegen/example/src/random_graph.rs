@@ -195,7 +195,7 @@ pub fn graph(seed: u64) -> Spec {
         if is_one[0] { "f" } else { "e" }
     ));
     let source = format!(
-        "// Random bond graph, seed {seed} (bgc-codegen-example random_graph).\nmodel random_{seed} {{\n{params}{decls}{bonds}{extras}}}\n"
+        "// Random bond graph, seed {seed} (bgc-codegen-example random_graph).\nmodel random_{seed} {{\n    // Random laws mix dimensions: contradictions are warnings.\n    units warn;\n{params}{decls}{bonds}{extras}}}\n"
     );
     Spec {
         source,

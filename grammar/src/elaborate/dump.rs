@@ -74,6 +74,9 @@ pub fn dump(g: &Graph) -> String {
     if g.initial_equilibrium {
         let _ = writeln!(s, "init equilibrium");
     }
+    if g.units_warn {
+        let _ = writeln!(s, "units warn");
+    }
     let _ = writeln!(s, "params ({}):", g.params.len());
     for p in &g.params {
         let unit = p

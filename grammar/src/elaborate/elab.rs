@@ -223,6 +223,8 @@ pub(super) struct El<'s> {
     inits: Vec<PInit>,
     /// Where `init equilibrium;` was written, if it was.
     initial_equilibrium: Option<Span>,
+    /// `units warn;` in the model block.
+    units_warn: bool,
     resolved_outputs: Vec<Output>,
     pending_bonds: Vec<PendingBond>,
     overrides: Vec<(String, f64, bool)>,
@@ -279,6 +281,7 @@ pub(super) fn run(
         tables: Vec::new(),
         inits: Vec::new(),
         initial_equilibrium: None,
+        units_warn: false,
         resolved_outputs: Vec::new(),
         pending_bonds: Vec::new(),
         overrides: consts.iter().map(|(n, v)| (n.clone(), *v, false)).collect(),

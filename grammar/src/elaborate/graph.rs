@@ -89,6 +89,9 @@ pub struct Graph {
     /// the starting guess) unless the command line says otherwise.
     #[serde(default)]
     pub initial_equilibrium: bool,
+    /// `units warn;`: dimensional contradictions are warnings (see `units`).
+    #[serde(default)]
+    pub units_warn: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

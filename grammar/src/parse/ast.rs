@@ -147,6 +147,11 @@ pub enum Stmt {
     InitEquilibrium {
         span: Span,
     },
+    /// `units warn;` (or `units strict;`): what a dimensional contradiction is.
+    Units {
+        warn: bool,
+        span: Span,
+    },
     Group {
         name: DeclName,
         members: Vec<Path>,
@@ -197,6 +202,7 @@ impl Stmt {
             | Stmt::Output { span, .. }
             | Stmt::Init { span, .. }
             | Stmt::InitEquilibrium { span }
+            | Stmt::Units { span, .. }
             | Stmt::Group { span, .. }
             | Stmt::For { span, .. }
             | Stmt::Beam { span, .. }

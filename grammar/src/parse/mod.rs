@@ -218,6 +218,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::inline_table => "an inline table `[(x, y), ...]`",
         Rule::table_row => "a table row `(x, y)`",
         Rule::unit | Rule::unit_text => "a unit `[...]`",
+        Rule::units_mode => "`strict` or `warn`",
         Rule::number => "a number",
         Rule::kind => "an element kind",
         Rule::law | Rule::linear_law | Rule::equation_law => "a law (`= value` or `: e = ...`)",
@@ -248,6 +249,7 @@ fn describe(rule: Rule) -> &'static str {
         | Rule::output_decl
         | Rule::init_decl
         | Rule::init_equilibrium
+        | Rule::units_decl
         | Rule::group_decl
         | Rule::for_loop
         | Rule::beam_decl
@@ -568,6 +570,10 @@ impl Builder {
                 span,
             },
             Rule::init_equilibrium => Stmt::InitEquilibrium { span },
+            Rule::units_decl => Stmt::Units {
+                warn: k.next()?.as_str() == "warn",
+                span,
+            },
             Rule::init_decl => Stmt::Init {
                 target: self.path(k.next()?),
                 expr: self.expr(k.next()?),

@@ -422,7 +422,9 @@ fn show(f: &Form) -> String {
 }
 
 /// Checks the dimensions of `g` (see the module doc); `sources` locates unit texts.
+/// `policy` is the caller's; the model's own `units warn;` relaxes it.
 pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, Vec<Diagnostic>) {
+    let policy = if g.units_warn { UnitsPolicy::Warn } else { policy };
     let mut c = Checker {
         g,
         unknowns: 0,

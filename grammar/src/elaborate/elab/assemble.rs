@@ -136,6 +136,7 @@ impl El<'_> {
             groups,
             tables: self.tables.clone(),
             initial_equilibrium: self.initial_equilibrium.is_some(),
+            units_warn: self.units_warn,
         };
         Some(graph)
     }

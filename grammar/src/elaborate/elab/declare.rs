@@ -302,6 +302,21 @@ impl El<'_> {
                     self.initial_equilibrium = Some(*span);
                 }
             }
+            Stmt::Units { warn, span } => {
+                if let Some(at) = self.instance_of(scope) {
+                    self.diags.push(
+                        Diagnostic::error(
+                            "`units` inside a submodel",
+                            *span,
+                            "the units policy belongs to the whole model",
+                        )
+                        .with_label(at, "in this instance")
+                        .with_note("write `units warn;` in the `model` block"),
+                    );
+                } else {
+                    self.units_warn = *warn;
+                }
+            }
             Stmt::Init { target, expr, span } => self.inits.push(PInit {
                 target: target.clone(),
                 expr: expr.clone(),
