@@ -167,7 +167,8 @@ pub fn dump(g: &Graph) -> String {
                     .zip(&t.ys)
                     .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                     .collect();
-            let _ = writeln!(s, "  {} = [{}]", t.name, rows.join(", "));
+            let unit = t.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default();
+            let _ = writeln!(s, "  {} = [{}]{unit}", t.name, rows.join(", "));
         }
     }
     s

@@ -186,5 +186,8 @@ pub struct Table {
     pub name: String,
     pub xs: Vec<f64>,
     pub ys: Vec<f64>,
+    /// `x unit, y unit` as written (`table v = "v.csv" [s, m/s];`).
+    #[serde(default)]
+    pub unit: Option<String>,
     pub span: Span,
 }

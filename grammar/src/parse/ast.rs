@@ -126,6 +126,8 @@ pub enum Stmt {
     Table {
         name: DeclName,
         source: TableSource,
+        /// `[x unit, y unit]` as written.
+        unit: Option<String>,
         span: Span,
     },
     Signal {

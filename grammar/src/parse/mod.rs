@@ -557,7 +557,16 @@ impl Builder {
                         .collect();
                     TableSource::Inline(rows)
                 };
-                Stmt::Table { name, source, span }
+                let unit = k
+                    .find(|u| u.as_rule() == Rule::unit)
+                    .and_then(|u| u.into_inner().next())
+                    .map(|t| t.as_str().trim().to_string());
+                Stmt::Table {
+                    name,
+                    source,
+                    unit,
+                    span,
+                }
             }
             Rule::signal_decl => Stmt::Signal {
                 name: self.decl_name(k.next()?),

@@ -380,6 +380,26 @@ impl<'g> Checker<'g> {
     }
 }
 
+/// A table's `x unit, y unit`.
+fn table_units(text: &str) -> Result<(Unit, Unit), UnitError> {
+    let Some((x, y)) = text.split_once(',') else {
+        return Err(UnitError {
+            message: "a table's unit names both columns: `[x unit, y unit]`".into(),
+            start: 0,
+            end: text.len(),
+            note: None,
+        });
+    };
+    let shift = |mut e: UnitError, by: usize| {
+        e.start += by;
+        e.end += by;
+        e
+    };
+    let xu = parse_unit(x)?;
+    let yu = parse_unit(y).map_err(|e| shift(e, x.len() + 1))?;
+    Ok((xu, yu))
+}
+
 /// Where `unit` is written inside the declaration at `span` (the declaration itself
 /// when it cannot be found).
 fn unit_span(sources: &Sources, span: Span, unit: &str) -> Span {
@@ -459,9 +479,17 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
         let i = c.fresh();
         c.integrals.push(i);
     }
-    for _ in &g.tables {
-        let (x, y) = (c.fresh(), c.fresh());
-        c.tables.push((x, y));
+    for t in &g.tables {
+        let columns = t.unit.as_deref().map(|u| (u, table_units(u)));
+        let pair = match columns {
+            Some((_, Ok((x, y)))) => (fixed(x.dim), fixed(y.dim)),
+            Some((text, Err(e))) => {
+                c.diags.push(unit_diagnostic(sources, t.span, text, &e, policy));
+                (c.fresh(), c.fresh())
+            }
+            None => (c.fresh(), c.fresh()),
+        };
+        c.tables.push(pair);
     }
     for s in &g.signals {
         let ctx = Ctx {

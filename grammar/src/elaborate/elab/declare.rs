@@ -203,7 +203,12 @@ impl El<'_> {
                 }
             }
             Stmt::Const(c) => self.declare_const(c, scope),
-            Stmt::Table { name, source, span } => {
+            Stmt::Table {
+                name,
+                source,
+                unit,
+                span,
+            } => {
                 let Some(n) = self.decl_name(name, scope) else {
                     return;
                 };
@@ -222,6 +227,7 @@ impl El<'_> {
                         name: full,
                         xs,
                         ys,
+                        unit: unit.clone(),
                         span: *span,
                     });
                 }
