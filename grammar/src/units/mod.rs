@@ -102,6 +102,10 @@ struct Check {
     rank: u8,
 }
 
+/// Ends the right side's text when it must be dimensionless: the message then says
+/// so instead of "is 1".
+const DIMENSIONLESS: &str = " (dimensionless)";
+
 const JUNCTION: u8 = 0;
 const LAW: u8 = 1;
 const DEFAULT: u8 = 2;
@@ -204,9 +208,10 @@ impl<'g> Checker<'g> {
         self.require(fa.clone(), fb.clone(), format!("`{ta}`"), format!("`{tb}`"), ctx.span, INNER);
     }
 
+    /// `why`: what must be dimensionless, e.g. "the argument of `sin`".
     fn dimensionless(&mut self, a: &GExpr, fa: Form, why: &str, ctx: Ctx) {
         let t = self.text(a, ctx);
-        self.require(fa, Form::default(), format!("`{t}`"), why.to_string(), ctx.span, INNER);
+        self.require(fa, Form::default(), format!("`{t}`"), format!("{why}{DIMENSIONLESS}"), ctx.span, INNER);
     }
 
     fn form(&mut self, e: &GExpr, ctx: Ctx) -> Form {
@@ -292,8 +297,8 @@ impl<'g> Checker<'g> {
             return fa.pow(k);
         }
         let fb = self.form(b, ctx);
-        self.dimensionless(b, fb, "a variable exponent, which must be dimensionless", ctx);
-        self.dimensionless(a, fa, "the base of a variable exponent, which must be dimensionless", ctx);
+        self.dimensionless(b, fb, "a variable exponent", ctx);
+        self.dimensionless(a, fa, "the base of a variable exponent", ctx);
         Form::default()
     }
 
@@ -314,7 +319,7 @@ impl<'g> Checker<'g> {
         match f {
             Func::Sin | Func::Cos | Func::Tan | Func::Sinh | Func::Cosh | Func::Tanh | Func::Exp
             | Func::Ln | Func::Log10 | Func::Asin | Func::Acos | Func::Atan | Func::Sat => {
-                let why = format!("the argument of `{}`, which must be dimensionless", f.name());
+                let why = format!("the argument of `{}`", f.name());
                 self.dimensionless(a, fa, &why, ctx);
                 Form::default()
             }
@@ -337,19 +342,19 @@ impl<'g> Checker<'g> {
                         fa.pow(k)
                     } else {
                         let fb = forms[1].clone();
-                        self.dimensionless(b, fb, "a variable exponent, which must be dimensionless", ctx);
-                        self.dimensionless(a, fa, "the base of a variable exponent, which must be dimensionless", ctx);
+                        self.dimensionless(b, fb, "a variable exponent", ctx);
+                        self.dimensionless(a, fa, "the base of a variable exponent", ctx);
                         Form::default()
                     }
                 }
                 _ => Form::default(),
             },
             Func::BeamRoot => {
-                self.dimensionless(a, fa, "a mode number, which is dimensionless", ctx);
+                self.dimensionless(a, fa, "a mode number", ctx);
                 Form::default()
             }
             Func::BeamShape => {
-                self.dimensionless(a, fa, "a mode number, which is dimensionless", ctx);
+                self.dimensionless(a, fa, "a mode number", ctx);
                 if let (Some(s), Some(l)) = (args.get(1), args.get(2)) {
                     let (fs, fl) = (forms[1].clone(), forms[2].clone());
                     self.same(s, &fs, l, &fl, ctx);
@@ -673,7 +678,10 @@ impl Checker<'_> {
                 continue;
             }
             let (l, r) = (solver.reduce(&c.lhs), solver.reduce(&c.rhs));
-            let message = format!("{} is {} but {} is {}", c.lhs_text, show(&l), c.rhs_text, show(&r));
+            let message = match c.rhs_text.strip_suffix(DIMENSIONLESS) {
+                Some(what) => format!("{} is {} but {what} must be dimensionless", c.lhs_text, show(&l)),
+                None => format!("{} is {} but {} is {}", c.lhs_text, show(&l), c.rhs_text, show(&r)),
+            };
             let label = "dimensions do not match";
             self.diags.push(match self.policy {
                 UnitsPolicy::Strict => Diagnostic::error(message, c.span, label),
