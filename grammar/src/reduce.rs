@@ -239,6 +239,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
         groups: Vec::new(),
         tables: g.tables.clone(),
         initial_equilibrium: g.initial_equilibrium,
+        units_warn: g.units_warn,
     };
     for (e, el) in g.elements.iter().enumerate() {
         if el_gone[e] {
@@ -534,6 +535,9 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
     if g.initial_equilibrium {
         body.push_str("    init equilibrium;\n");
     }
+    if g.units_warn {
+        body.push_str("    units warn;\n");
+    }
     for (i, p) in g.params.iter().enumerate() {
         let unit = p
             .unit
@@ -554,7 +558,8 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
                 .zip(&t.ys)
                 .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                 .collect();
-        let _ = writeln!(body, "    table {} = [{}];", n.tables[i], pts.join(", "));
+        let unit = t.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default();
+        let _ = writeln!(body, "    table {} = [{}]{unit};", n.tables[i], pts.join(", "));
     }
     for (i, el) in g.elements.iter().enumerate() {
         let law = match &el.law {

@@ -53,7 +53,7 @@ fn table_name(g: &Graph, t: TableId) -> String {
 }
 
 /// The law of an element, its own state written `q` (C) or `p` (I).
-fn law_string(g: &Graph, kind: ElementKind, e: &GExpr) -> String {
+pub(crate) fn law_string(g: &Graph, kind: ElementKind, e: &GExpr) -> String {
     let own = if kind == ElementKind::I { "p" } else { "q" };
     print(
         e,
@@ -73,6 +73,9 @@ pub fn dump(g: &Graph) -> String {
     let _ = writeln!(s, "model {}", g.name);
     if g.initial_equilibrium {
         let _ = writeln!(s, "init equilibrium");
+    }
+    if g.units_warn {
+        let _ = writeln!(s, "units warn");
     }
     let _ = writeln!(s, "params ({}):", g.params.len());
     for p in &g.params {
@@ -164,7 +167,8 @@ pub fn dump(g: &Graph) -> String {
                     .zip(&t.ys)
                     .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                     .collect();
-            let _ = writeln!(s, "  {} = [{}]", t.name, rows.join(", "));
+            let unit = t.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default();
+            let _ = writeln!(s, "  {} = [{}]{unit}", t.name, rows.join(", "));
         }
     }
     s

@@ -89,6 +89,9 @@ pub struct Graph {
     /// the starting guess) unless the command line says otherwise.
     #[serde(default)]
     pub initial_equilibrium: bool,
+    /// `units warn;`: dimensional contradictions are warnings (see `units`).
+    #[serde(default)]
+    pub units_warn: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -183,5 +186,8 @@ pub struct Table {
     pub name: String,
     pub xs: Vec<f64>,
     pub ys: Vec<f64>,
+    /// `x unit, y unit` as written (`table v = "v.csv" [s, m/s];`).
+    #[serde(default)]
+    pub unit: Option<String>,
     pub span: Span,
 }

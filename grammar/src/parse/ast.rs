@@ -126,6 +126,8 @@ pub enum Stmt {
     Table {
         name: DeclName,
         source: TableSource,
+        /// `[x unit, y unit]` as written.
+        unit: Option<String>,
         span: Span,
     },
     Signal {
@@ -145,6 +147,11 @@ pub enum Stmt {
     },
     /// `init equilibrium;`: the model starts from static equilibrium.
     InitEquilibrium {
+        span: Span,
+    },
+    /// `units warn;` (or `units strict;`): what a dimensional contradiction is.
+    Units {
+        warn: bool,
         span: Span,
     },
     Group {
@@ -197,6 +204,7 @@ impl Stmt {
             | Stmt::Output { span, .. }
             | Stmt::Init { span, .. }
             | Stmt::InitEquilibrium { span }
+            | Stmt::Units { span, .. }
             | Stmt::Group { span, .. }
             | Stmt::For { span, .. }
             | Stmt::Beam { span, .. }

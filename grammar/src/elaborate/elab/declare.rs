@@ -203,7 +203,12 @@ impl El<'_> {
                 }
             }
             Stmt::Const(c) => self.declare_const(c, scope),
-            Stmt::Table { name, source, span } => {
+            Stmt::Table {
+                name,
+                source,
+                unit,
+                span,
+            } => {
                 let Some(n) = self.decl_name(name, scope) else {
                     return;
                 };
@@ -222,6 +227,7 @@ impl El<'_> {
                         name: full,
                         xs,
                         ys,
+                        unit: unit.clone(),
                         span: *span,
                     });
                 }
@@ -300,6 +306,21 @@ impl El<'_> {
                     );
                 } else {
                     self.initial_equilibrium = Some(*span);
+                }
+            }
+            Stmt::Units { warn, span } => {
+                if let Some(at) = self.instance_of(scope) {
+                    self.diags.push(
+                        Diagnostic::error(
+                            "`units` inside a submodel",
+                            *span,
+                            "the units policy belongs to the whole model",
+                        )
+                        .with_label(at, "in this instance")
+                        .with_note("write `units warn;` in the `model` block"),
+                    );
+                } else {
+                    self.units_warn = *warn;
                 }
             }
             Stmt::Init { target, expr, span } => self.inits.push(PInit {
