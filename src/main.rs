@@ -43,6 +43,11 @@ enum Command {
         after_help = "Examples:\n  bgc build models/truck.bg\n  bgc build models/truck.bg --const n_flex=0 -o truck_rigid"
     )]
     Build(cmd::build::Args),
+    /// Export a model as an FMI 2.0 unit (Model Exchange and Co-Simulation).
+    #[command(
+        after_help = "Examples:\n  bgc fmu models/quarter_car.bg -o quarter_car.fmu\n  bgc fmu models/truck.bg --activity --kind cs -o truck.fmu"
+    )]
+    Fmu(cmd::fmu::Args),
     /// Simulate a model and write CSV.
     #[command(
         after_help = "Examples:\n  bgc simulate models/quarter_car.bg --t-end 5 -o run.csv\n  bgc simulate models/quarter_car.bg --columns body_velocity,tyre_force --plot run.svg -o run.csv\n  bgc simulate models/msd.bg --interpret --set k=400"
@@ -119,6 +124,7 @@ fn main() -> ExitCode {
         Command::Equations(args) => cmd::equations::run(args),
         Command::Dot(args) => cmd::dot::run(args),
         Command::Build(args) => cmd::build::run(args),
+        Command::Fmu(args) => cmd::fmu::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Plot(args) => cmd::plot::run(args),
         Command::Activity(args) => cmd::activity::run(args),

@@ -17,11 +17,13 @@
 //! - [`linearize`]: linearisation about an operating point, modes, frequencies.
 //! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
 //! - [`suggest`]: "did you mean", for the compiler's and the simulator's messages.
+//! - [`fmi`]: the FMI 2.0 C API over any model, for `bgc fmu`'s shared libraries.
 //! - [`plot`]: SVG plots of outputs against time and of the activity report.
 //!
 //! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
 //! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`]
 //! and the studies it runs: [`sweep`], [`compare`], [`linearize`], [`doe`], [`plot`].
+//! `fmi` (default, implies `solver`, no dependencies of its own) brings [`fmi`].
 //! Without them the crate is the metadata, scalars, math and activity analysis that
 //! the language crate needs, and builds neither diffsol nor clap.
 
@@ -35,6 +37,8 @@ pub mod compare;
 pub mod doe;
 #[cfg(feature = "solver")]
 pub mod equilibrium;
+#[cfg(feature = "fmi")]
+pub mod fmi;
 #[cfg(feature = "cli")]
 pub mod linearize;
 pub mod math;

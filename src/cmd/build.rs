@@ -21,7 +21,7 @@
 //! - Exit codes: 0 built (the binary's path on standard output), 1 the model has errors
 //!   or cargo failed, 2 usage errors.
 
-mod source;
+pub mod source;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -73,7 +73,7 @@ pub fn parse_consts(items: &[String]) -> Result<Vec<(String, f64)>, String> {
 }
 
 /// FNV-1a, 64 bits: a content hash that is the same on every platform and release.
-fn content_hash(text: &str) -> u64 {
+pub fn content_hash(text: &str) -> u64 {
     content_hash_bytes(text.as_bytes())
 }
 
@@ -83,7 +83,7 @@ fn content_hash_bytes(bytes: &[u8]) -> u64 {
     })
 }
 
-fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
+pub fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
     if std::fs::read_to_string(path).ok().as_deref() == Some(text) {
         return Ok(());
     }
@@ -219,14 +219,9 @@ fn simulator_crate(
         Some(d) => d.to_path_buf(),
         None => target.join("bgc-models").join("crates").join(&bin_name),
     };
-    std::fs::create_dir_all(dir.join("src"))
-        .map_err(|e| format!("error: cannot create `{}`: {e}", dir.display()))?;
-    for (name, to) in &layout.linked {
-        source::link_dir(&dir.join(name), to)?;
-    }
     let mut manifest = manifest(
         &model,
-        &bin_name,
+        &CrateTarget::Binary(&bin_name),
         file,
         &layout.mirrored_dependencies,
         &source::workspace_tables(&layout),
@@ -257,24 +252,66 @@ fn simulator_crate(
             system.info.name.escape_default()
         ),
     };
-    write_if_changed(&dir.join("Cargo.toml"), &manifest)?;
-    write_if_changed(&dir.join("src").join("main.rs"), &main)?;
-    if damaged {
-        // Cargo judges freshness by its own records, not by the binary's bytes (and
-        // its copy under deps/ may share the damaged file): a touched main makes it
-        // compile and link a new binary.
+    let mut files = vec![("main.rs", main)];
+    if let [code_a, code_b] = &codes[..] {
+        files.push(("model_a.rs", code_a.clone()));
+        files.push(("model_b.rs", code_b.clone()));
+    } else {
+        files.push(("model.rs", code.clone()));
+    }
+    let names: Vec<String> = models
+        .iter()
+        .map(|(s, _)| format!("`{}`", s.info.name))
+        .collect();
+    write_and_build(
+        &layout,
+        &dir,
+        &manifest,
+        &files,
+        damaged,
+        &format!("the simulator of {}", names.join(" and ")),
+    )?;
+    if !bin.is_file() {
+        return Err(format!(
+            "error: cargo finished but `{}` is missing",
+            bin.display()
+        ));
+    }
+    record(&bin)?;
+    Ok(bin)
+}
+
+/// Writes a generated crate into `dir` (the layout's directories linked under it, the
+/// manifest, `src/` files, bgc's lock file) and builds it in release mode in the
+/// layout's target directory. `touch_first` marks the first file as modified, so that
+/// cargo relinks a damaged output it would otherwise judge fresh.
+pub fn write_and_build(
+    layout: &source::Layout,
+    dir: &Path,
+    manifest: &str,
+    files: &[(&str, String)],
+    touch_first: bool,
+    what: &str,
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir.join("src"))
+        .map_err(|e| format!("error: cannot create `{}`: {e}", dir.display()))?;
+    for (name, to) in &layout.linked {
+        source::link_dir(&dir.join(name), to)?;
+    }
+    write_if_changed(&dir.join("Cargo.toml"), manifest)?;
+    for (name, text) in files {
+        write_if_changed(&dir.join("src").join(name), text)?;
+    }
+    if let (true, Some((first, _))) = (touch_first, files.first()) {
+        // Cargo judges freshness by its own records, not by the output's bytes (and
+        // its copy under deps/ may share the damaged file): a touched source makes it
+        // compile and link anew.
         if let Ok(f) = std::fs::File::options()
             .write(true)
-            .open(dir.join("src").join("main.rs"))
+            .open(dir.join("src").join(first))
         {
             let _ = f.set_modified(std::time::SystemTime::now());
         }
-    }
-    if let [code_a, code_b] = &codes[..] {
-        write_if_changed(&dir.join("src").join("model_a.rs"), code_a)?;
-        write_if_changed(&dir.join("src").join("model_b.rs"), code_b)?;
-    } else {
-        write_if_changed(&dir.join("src").join("model.rs"), &code)?;
     }
     let lock = dir.join("Cargo.lock");
     if !lock.exists() {
@@ -284,18 +321,14 @@ fn simulator_crate(
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     // Cargo's progress goes to standard error, so the first `bgc simulate` of a model
     // shows why it takes a while while its CSV on standard output stays clean.
-    let names: Vec<String> = models
-        .iter()
-        .map(|(s, _)| format!("`{}`", s.info.name))
-        .collect();
-    eprintln!("bgc: compiling the simulator of {}", names.join(" and "));
+    eprintln!("bgc: compiling {what}");
     let status = Command::new(&cargo)
         .arg("build")
         .arg("--release")
         .arg("--manifest-path")
         .arg(dir.join("Cargo.toml"))
         .arg("--target-dir")
-        .arg(&target)
+        .arg(&layout.target)
         .status()
         .map_err(|e| {
             format!(
@@ -305,18 +338,11 @@ fn simulator_crate(
         })?;
     if !status.success() {
         return Err(format!(
-            "error: cargo failed to build the simulator crate in `{}`",
+            "error: cargo failed to build the crate in `{}`",
             dir.display()
         ));
     }
-    if !bin.is_file() {
-        return Err(format!(
-            "error: cargo finished but `{}` is missing",
-            bin.display()
-        ));
-    }
-    record(&bin)?;
-    Ok(bin)
+    Ok(())
 }
 
 /// Where the size and hash of a built simulator are recorded: `<binary>.bgc-check`.
@@ -353,6 +379,12 @@ fn verified(bin: &Path) -> bool {
     }
 }
 
+/// What a generated crate builds: a simulator binary, or a C shared library (an FMU's).
+pub enum CrateTarget<'a> {
+    Binary(&'a str),
+    SharedLibrary(&'a str),
+}
+
 /// The generated crate's `Cargo.toml`. Nothing from outside bgc is written into it
 /// except as an escaped TOML string ([`toml_string`]): the model's path (untrusted: a
 /// directory name may hold a newline and TOML of its author's choosing) only as the
@@ -361,9 +393,9 @@ fn verified(bin: &Path) -> bool {
 /// lines) and `workspace` (bgc's workspace tables, [`source::workspace_tables`]) come
 /// from bgc's own manifest. The package and binary names are built from sanitised
 /// identifiers and hex.
-fn manifest(
+pub fn manifest(
     model: &str,
-    bin_name: &str,
+    target: &CrateTarget,
     source: &Path,
     dependencies: &[String],
     workspace: &str,
@@ -383,9 +415,7 @@ fn manifest(
          publish = false\n\n\
          [package.metadata.bgc]\n\
          source = {source}\n\n\
-         [[bin]]\n\
-         name = {bin}\n\
-         path = \"src/main.rs\"\n\n\
+         {target}\n\
          [dependencies]\n\
          bgc-runtime = {{ path = \"runtime\" }}\n\
          {dependency_lines}\n\
@@ -394,7 +424,16 @@ fn manifest(
          {workspace}",
         version = env!("CARGO_PKG_VERSION"),
         package = toml_string(&format!("bgc-sim-{model}")),
-        bin = toml_string(bin_name),
+        target = match target {
+            CrateTarget::Binary(name) => format!(
+                "[[bin]]\nname = {}\npath = \"src/main.rs\"\n",
+                toml_string(name)
+            ),
+            CrateTarget::SharedLibrary(name) => format!(
+                "[lib]\nname = {}\npath = \"src/lib.rs\"\ncrate-type = [\"cdylib\"]\n",
+                toml_string(name)
+            ),
+        },
         source = toml_string(&source.to_string_lossy()),
     )
 }
@@ -677,7 +716,13 @@ mod tests {
         for (i, source) in hostile_sources(&evil).iter().enumerate() {
             let dir = root.join(format!("crate{i}"));
             std::fs::create_dir_all(dir.join("src")).unwrap();
-            let text = manifest("m", "m-0123456789abcdef", source, &[], &workspace);
+            let text = manifest(
+                "m",
+                &CrateTarget::Binary("m-0123456789abcdef"),
+                source,
+                &[],
+                &workspace,
+            );
             std::fs::write(dir.join("Cargo.toml"), &text).unwrap();
             source::link_dir(&dir.join("runtime"), &runtime).unwrap();
             std::fs::write(dir.join("src/main.rs"), "fn main() {}").unwrap();

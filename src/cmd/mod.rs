@@ -11,6 +11,7 @@ pub mod dot;
 pub mod equations;
 pub mod equilibrium;
 pub mod fit;
+pub mod fmu;
 pub mod linearize;
 pub mod plot;
 pub mod reduce;

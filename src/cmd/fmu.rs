@@ -1,0 +1,616 @@
+//! `bgc fmu FILE [--const N=V] [--kind me|cs|both] [--activity] -o MODEL.fmu`: exports a
+//! model as an FMI 2.0 Functional Mock-up Unit.
+//!
+//! Guarantees:
+//! - The archive holds `modelDescription.xml` and `binaries/linux64/<model>.so`, a
+//!   `cdylib` built from the generated model and `bgc_runtime::export_fmi2!` the way
+//!   `bgc build` builds a simulator (one crate compiled; the model's path enters the
+//!   manifest only as an escaped TOML string). The variables are numbered by
+//!   `bgc_runtime::fmi::Layout`, which the library uses too.
+//! - Parameters are tunable `parameter` variables with their defaults as start values
+//!   and their units (`UnitDefinitions`); states, their derivatives (`derivative=`),
+//!   outputs and, with `--activity`, each bond's `activity.<bond>` and `work.<bond>`
+//!   (states integrated by the environment in Model Exchange, by the step in
+//!   Co-Simulation, and outputs).
+//! - `ModelStructure` lists the dependencies of every derivative and output on the
+//!   states, read from the equations (structural: a state an expression reads, through
+//!   any chain of assignments and linear loops).
+//! - The GUID is a hash of the generated code and the options, so a description never
+//!   pairs with a binary of another export (the library refuses a foreign GUID).
+//! - What FMI 2.0 cannot express is an error naming it (two variables of one name; a
+//!   co-simulation of a model without states; a platform other than linux64).
+//! - Exit codes: 0 written, 1 the model has errors or cannot be exported or the build
+//!   failed, 2 usage errors.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use bgc_lang::equations::ir::{Leaf, Step, System};
+use bgc_runtime::fmi::Layout;
+use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
+
+use super::build;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Kind {
+    /// Model Exchange: the environment integrates the states.
+    Me,
+    /// Co-Simulation: `fmi2DoStep` integrates with bgc's solver.
+    Cs,
+    /// Both interfaces in one unit.
+    Both,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The `.bg` model file.
+    pub file: PathBuf,
+    /// Override a compile-time `const`, e.g. `--const n_flex=0` (repeatable).
+    #[arg(long = "const", value_name = "NAME=VALUE")]
+    pub consts: Vec<String>,
+    /// Which FMI interfaces the unit offers.
+    #[arg(long, value_enum, default_value_t = Kind::Both)]
+    pub kind: Kind,
+    /// Add every bond's activity (integral of |e f|) and work (integral of e f) as
+    /// outputs.
+    #[arg(long)]
+    pub activity: bool,
+    /// The FMU to write.
+    #[arg(short = 'o', long = "output", value_name = "MODEL.fmu")]
+    pub output: PathBuf,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let consts = match build::parse_consts(&args.consts) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let system = match build::front_end(&args.file, &consts) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(1);
+        }
+    };
+    match export(&system, &args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn export(system: &System, args: &Args) -> Result<(), String> {
+    if !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
+        return Err(
+            "error: bgc fmu builds linux64 binaries only (FMI 2.0 platform `linux64`), \
+                    and this bgc does not run on x86_64 Linux"
+                .into(),
+        );
+    }
+    let file = &args.file;
+    let layout = fmi_layout(&system.info, args.activity);
+    let variables = variables(system, &layout);
+    check_expressible(system, &variables, args.kind, file)?;
+    let code = bgc_codegen::generate(system);
+    let identifier = bgc_codegen::sanitize(&system.info.name).to_lowercase();
+    let guid = guid(&format!(
+        "{}\n{code}\nactivity={}\nkind={:?}",
+        env!("CARGO_PKG_VERSION"),
+        args.activity,
+        args.kind
+    ));
+    let library = shared_library(system, file, &code, &identifier, &guid, args.activity)?;
+    let xml = model_description(system, &variables, args.kind, &guid, &identifier);
+    let binary = std::fs::read(&library)
+        .map_err(|e| format!("error: cannot read `{}`: {e}", library.display()))?;
+    write_archive(&args.output, &xml, &identifier, &binary)
+}
+
+/// The FMU's variable numbering: the runtime's, from the metadata alone.
+fn fmi_layout(info: &bgc_runtime::ModelInfo, activity: bool) -> Layout {
+    Layout {
+        parameters: info.parameters.len(),
+        model_states: info.states.len(),
+        bonds: info.bonds.len(),
+        activity,
+        outputs: info.outputs.len(),
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Role {
+    Parameter,
+    State,
+    Derivative,
+    Output,
+}
+
+/// One `ScalarVariable`, in value-reference order (its index in the list is its
+/// value reference, and its 1-based position the `index` ModelStructure uses).
+struct Variable {
+    name: String,
+    role: Role,
+    description: Option<String>,
+    start: Option<f64>,
+    unit: Option<String>,
+    /// A state that is also an output (activity and work).
+    output: bool,
+    /// For a derivative: the index (into the FMU's states) it is the derivative of.
+    derivative_of: Option<usize>,
+    /// The FMU states it depends on (derivatives and outputs).
+    depends_on: BTreeSet<usize>,
+}
+
+/// Every variable of the unit, numbered as [`Layout`] numbers them.
+fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
+    let info = &system.info;
+    let deps = structural_dependencies(system);
+    let var_deps = |v: usize| deps.get(&v).cloned().unwrap_or_default();
+    let n = layout.model_states;
+    let nb = layout.bonds;
+    let mut state_names: Vec<(String, Option<String>)> = info
+        .states
+        .iter()
+        .map(|s| {
+            let what = match s.kind {
+                bgc_runtime::StateKind::Momentum => "momentum of",
+                bgc_runtime::StateKind::Displacement => "displacement of",
+                bgc_runtime::StateKind::Integral => "the integral",
+            };
+            let owner = s
+                .element
+                .map(|e| format!("{what} {}", info.elements[e].name))
+                .unwrap_or_else(|| format!("{what} `{}`", s.name));
+            (s.name.clone(), Some(owner))
+        })
+        .collect();
+    let mut derivative_deps: Vec<BTreeSet<usize>> = system
+        .states
+        .iter()
+        .map(|s| var_deps(s.derivative.0))
+        .collect();
+    if layout.activity {
+        let bond_deps: Vec<BTreeSet<usize>> = system
+            .bonds
+            .iter()
+            .map(|b| {
+                let mut d = var_deps(b.effort.0);
+                d.extend(var_deps(b.flow.0));
+                d
+            })
+            .collect();
+        for (prefix, what) in [
+            ("activity", "integral of |e f| (activity) of bond"),
+            ("work", "integral of e f (work) of bond"),
+        ] {
+            for (b, bond) in info.bonds.iter().enumerate() {
+                state_names.push((
+                    format!("{prefix}.{}", bond.name),
+                    Some(format!("{what} {}", bond.name)),
+                ));
+                derivative_deps.push(bond_deps[b].clone());
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(layout.count());
+    for p in &info.parameters {
+        out.push(Variable {
+            name: p.name.clone(),
+            role: Role::Parameter,
+            description: None,
+            start: Some(p.default),
+            unit: p.unit.clone(),
+            output: false,
+            derivative_of: None,
+            depends_on: BTreeSet::new(),
+        });
+    }
+    for (i, (name, description)) in state_names.iter().enumerate() {
+        out.push(Variable {
+            name: name.clone(),
+            role: Role::State,
+            description: description.clone(),
+            start: None,
+            unit: None,
+            output: i >= n,
+            derivative_of: None,
+            depends_on: BTreeSet::from([i]),
+        });
+    }
+    for (i, (name, _)) in state_names.iter().enumerate() {
+        out.push(Variable {
+            name: format!("der({name})"),
+            role: Role::Derivative,
+            description: None,
+            start: None,
+            unit: None,
+            output: false,
+            derivative_of: Some(i),
+            depends_on: derivative_deps[i].clone(),
+        });
+    }
+    for (j, name) in info.outputs.iter().enumerate() {
+        out.push(Variable {
+            name: name.clone(),
+            role: Role::Output,
+            description: None,
+            start: None,
+            unit: None,
+            output: true,
+            derivative_of: None,
+            depends_on: var_deps(system.outputs[j].0),
+        });
+    }
+    debug_assert_eq!(out.len(), layout.count());
+    let _ = nb;
+    out
+}
+
+/// For every variable of the system (by number), the states it reads, directly or
+/// through earlier assignments: the structural dependencies of the equations.
+fn structural_dependencies(system: &System) -> BTreeMap<usize, BTreeSet<usize>> {
+    let mut deps: BTreeMap<usize, BTreeSet<usize>> = BTreeMap::new();
+    let reads = |e: &bgc_lang::equations::ir::IrExpr,
+                 deps: &BTreeMap<usize, BTreeSet<usize>>,
+                 into: &mut BTreeSet<usize>| {
+        e.for_each_leaf(&mut |leaf| match leaf {
+            Leaf::State(s) => {
+                into.insert(s.0);
+            }
+            Leaf::Var(v) => {
+                if let Some(d) = deps.get(&v.0) {
+                    into.extend(d.iter().copied());
+                }
+            }
+            Leaf::Time | Leaf::Param(_) | Leaf::Const(_) => {}
+        });
+    };
+    for step in system.steps.iter().chain(&system.output_steps) {
+        match step {
+            Step::Assign { var, expr, .. } => {
+                let mut d = BTreeSet::new();
+                reads(expr, &deps, &mut d);
+                deps.insert(var.0, d);
+            }
+            Step::Linear {
+                unknowns,
+                matrix,
+                rhs,
+                ..
+            } => {
+                // Every unknown of a loop may depend on everything the loop reads.
+                let mut d = BTreeSet::new();
+                for e in matrix.iter().flatten().chain(rhs) {
+                    reads(e, &deps, &mut d);
+                }
+                for u in unknowns {
+                    deps.insert(u.0, d.clone());
+                }
+            }
+        }
+    }
+    deps
+}
+
+/// The model features FMI 2.0 has no way to express, each named.
+fn check_expressible(
+    system: &System,
+    variables: &[Variable],
+    kind: Kind,
+    file: &Path,
+) -> Result<(), String> {
+    let mut problems = Vec::new();
+    let mut seen: BTreeMap<&str, Role> = BTreeMap::new();
+    let role_name = |r: Role| match r {
+        Role::Parameter => "a parameter",
+        Role::State => "a state",
+        Role::Derivative => "a state's derivative",
+        Role::Output => "an output",
+    };
+    for v in variables {
+        if let Some(first) = seen.insert(&v.name, v.role) {
+            problems.push(format!(
+                "error: `{}` names both {} and {}, and FMI 2.0 needs every variable's name \
+                 to be unique: rename one of them in `{}`",
+                v.name,
+                role_name(first),
+                role_name(v.role),
+                file.display()
+            ));
+        }
+    }
+    if system.info.states.is_empty() && kind != Kind::Me {
+        problems.push(format!(
+            "error: `{}` has no states, so there is nothing for fmi2DoStep to integrate: \
+             export it with --kind me",
+            file.display()
+        ));
+    }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(problems.join("\n"))
+    }
+}
+
+/// An FMI GUID (`{8-4-4-4-12}` hex) from two content hashes of `text`.
+fn guid(text: &str) -> String {
+    let a = build::content_hash(text);
+    let b = build::content_hash(&format!("{text}\nsecond half"));
+    let hex = format!("{a:016x}{b:016x}");
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &hex[0..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..32]
+    )
+}
+
+/// Writes and builds the `cdylib` crate of the model; returns the library's path.
+fn shared_library(
+    system: &System,
+    file: &Path,
+    code: &str,
+    identifier: &str,
+    guid: &str,
+    activity: bool,
+) -> Result<PathBuf, String> {
+    let layout = build::source::Layout::find()?;
+    let hash = build::content_hash(&format!(
+        "{}\n{}\n{guid}\n{code}",
+        env!("CARGO_PKG_VERSION"),
+        build::source::fingerprint(&layout)
+    ));
+    let lib_name = format!("bgc_fmu_{identifier}_{hash:016x}");
+    let dir = layout
+        .target
+        .join("bgc-models")
+        .join("crates")
+        .join(&lib_name);
+    let manifest = build::manifest(
+        &format!("fmu-{identifier}"),
+        &build::CrateTarget::SharedLibrary(&lib_name),
+        file,
+        &layout.mirrored_dependencies,
+        &build::source::workspace_tables(&layout),
+    );
+    // The model name is an identifier and the GUID hex; both are escaped all the same.
+    let lib = format!(
+        "// @generated by bgc {}: the FMI 2.0 library of model `{}`.\n\nmod model;\n\n\
+         bgc_runtime::export_fmi2!(crate::model::MODEL, {activity}, {guid:?});\n",
+        env!("CARGO_PKG_VERSION"),
+        system.info.name.escape_default(),
+    );
+    build::write_and_build(
+        &layout,
+        &dir,
+        &manifest,
+        &[("lib.rs", lib), ("model.rs", code.to_string())],
+        false,
+        &format!("the FMU library of `{}`", system.info.name),
+    )?;
+    let so = layout
+        .target
+        .join("release")
+        .join(format!("lib{lib_name}.so"));
+    if !so.is_file() {
+        return Err(format!(
+            "error: cargo finished but `{}` is missing",
+            so.display()
+        ));
+    }
+    Ok(so)
+}
+
+fn number(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// The 1-based indices, space-separated, that ModelStructure speaks in.
+fn indices(items: impl IntoIterator<Item = usize>) -> String {
+    items
+        .into_iter()
+        .map(|i| (i + 1).to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `modelDescription.xml`.
+fn model_description(
+    system: &System,
+    variables: &[Variable],
+    kind: Kind,
+    guid: &str,
+    identifier: &str,
+) -> Vec<u8> {
+    let info = &system.info;
+    let mut w = quick_xml::Writer::new_with_indent(Vec::new(), b' ', 2);
+    let start = |name: &str, attrs: &[(&str, String)]| {
+        let mut e = BytesStart::new(name.to_string());
+        for (k, v) in attrs {
+            e.push_attribute((*k, v.as_str()));
+        }
+        e
+    };
+    // Writing into a Vec cannot fail.
+    let put = |w: &mut quick_xml::Writer<Vec<u8>>, e: Event| {
+        w.write_event(e).expect("writing XML into memory");
+    };
+    put(
+        &mut w,
+        Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)),
+    );
+    let state_count = variables.iter().filter(|v| v.role == Role::State).count();
+    put(
+        &mut w,
+        Event::Start(start(
+            "fmiModelDescription",
+            &[
+                ("fmiVersion", "2.0".into()),
+                ("modelName", info.name.clone()),
+                ("guid", guid.into()),
+                (
+                    "description",
+                    format!("Bond-graph model `{}`, exported by bgc", info.name),
+                ),
+                (
+                    "generationTool",
+                    format!("bgc {}", env!("CARGO_PKG_VERSION")),
+                ),
+                ("variableNamingConvention", "flat".into()),
+                ("numberOfEventIndicators", "0".into()),
+            ],
+        )),
+    );
+    let common = [
+        ("modelIdentifier", identifier.to_string()),
+        ("canNotUseMemoryManagementFunctions", "true".into()),
+        ("canGetAndSetFMUstate", "true".into()),
+        ("providesDirectionalDerivative", "true".into()),
+    ];
+    if kind != Kind::Cs {
+        put(&mut w, Event::Empty(start("ModelExchange", &common)));
+    }
+    if kind != Kind::Me {
+        let mut attrs = common.to_vec();
+        attrs.push(("canHandleVariableCommunicationStepSize", "true".into()));
+        put(&mut w, Event::Empty(start("CoSimulation", &attrs)));
+    }
+    let units: BTreeSet<&str> = variables.iter().filter_map(|v| v.unit.as_deref()).collect();
+    if !units.is_empty() {
+        put(&mut w, Event::Start(start("UnitDefinitions", &[])));
+        for u in units {
+            put(
+                &mut w,
+                Event::Empty(start("Unit", &[("name", u.to_string())])),
+            );
+        }
+        put(&mut w, Event::End(BytesEnd::new("UnitDefinitions")));
+    }
+    put(
+        &mut w,
+        Event::Empty(start("DefaultExperiment", &[("startTime", "0.0".into())])),
+    );
+    put(&mut w, Event::Start(start("ModelVariables", &[])));
+    let parameters = info.parameters.len();
+    for (vr, v) in variables.iter().enumerate() {
+        let mut attrs = vec![("name", v.name.clone()), ("valueReference", vr.to_string())];
+        if let Some(d) = &v.description {
+            attrs.push(("description", d.clone()));
+        }
+        let (causality, variability, initial) = match v.role {
+            Role::Parameter => ("parameter", "tunable", "exact"),
+            _ if v.output => ("output", "continuous", "calculated"),
+            _ => ("local", "continuous", "calculated"),
+        };
+        attrs.push(("causality", causality.into()));
+        attrs.push(("variability", variability.into()));
+        attrs.push(("initial", initial.into()));
+        put(&mut w, Event::Start(start("ScalarVariable", &attrs)));
+        let mut real = Vec::new();
+        if let Some(s) = v.start {
+            real.push(("start", number(s)));
+        }
+        if let Some(u) = &v.unit {
+            real.push(("unit", u.clone()));
+        }
+        if let Some(i) = v.derivative_of {
+            // The 1-based index of the state variable.
+            real.push(("derivative", (parameters + i + 1).to_string()));
+        }
+        put(&mut w, Event::Empty(start("Real", &real)));
+        put(&mut w, Event::End(BytesEnd::new("ScalarVariable")));
+    }
+    put(&mut w, Event::End(BytesEnd::new("ModelVariables")));
+    put(&mut w, Event::Start(start("ModelStructure", &[])));
+    let state_index = |s: usize| parameters + s;
+    let unknown =
+        |w: &mut quick_xml::Writer<Vec<u8>>, vr: usize, deps: Option<&BTreeSet<usize>>| {
+            let mut attrs = vec![("index", (vr + 1).to_string())];
+            if let Some(d) = deps {
+                attrs.push(("dependencies", indices(d.iter().map(|s| state_index(*s)))));
+            }
+            w.write_event(Event::Empty(start("Unknown", &attrs)))
+                .expect("writing XML into memory");
+        };
+    let outputs: Vec<usize> = (0..variables.len())
+        .filter(|&i| variables[i].output)
+        .collect();
+    if !outputs.is_empty() {
+        put(&mut w, Event::Start(start("Outputs", &[])));
+        for &i in &outputs {
+            unknown(&mut w, i, Some(&variables[i].depends_on));
+        }
+        put(&mut w, Event::End(BytesEnd::new("Outputs")));
+    }
+    if state_count > 0 {
+        put(&mut w, Event::Start(start("Derivatives", &[])));
+        for (i, v) in variables.iter().enumerate() {
+            if v.role == Role::Derivative {
+                unknown(&mut w, i, Some(&v.depends_on));
+            }
+        }
+        put(&mut w, Event::End(BytesEnd::new("Derivatives")));
+    }
+    // Everything computed at initialisation (states, derivatives, outputs), depending on
+    // all the parameters (no `dependencies` attribute).
+    let initial: Vec<usize> = (0..variables.len())
+        .filter(|&i| variables[i].role != Role::Parameter)
+        .collect();
+    if !initial.is_empty() {
+        put(&mut w, Event::Start(start("InitialUnknowns", &[])));
+        for i in initial {
+            unknown(&mut w, i, None);
+        }
+        put(&mut w, Event::End(BytesEnd::new("InitialUnknowns")));
+    }
+    put(&mut w, Event::End(BytesEnd::new("ModelStructure")));
+    put(&mut w, Event::End(BytesEnd::new("fmiModelDescription")));
+    let mut xml = w.into_inner();
+    xml.push(b'\n');
+    xml
+}
+
+/// The FMU: a zip archive of the description and the binary, written beside the
+/// destination and renamed into place (never a half-written unit at `path`).
+fn write_archive(path: &Path, xml: &[u8], identifier: &str, binary: &[u8]) -> Result<(), String> {
+    let cannot =
+        |e: &dyn std::fmt::Display| format!("error: cannot write `{}`: {e}", path.display());
+    let partial = {
+        let mut name = path.as_os_str().to_owned();
+        name.push(format!(".partial-{}", std::process::id()));
+        PathBuf::from(name)
+    };
+    let file = std::fs::File::create(&partial).map_err(|e| cannot(&e))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    let result = (|| -> Result<(), String> {
+        zip.start_file("modelDescription.xml", options)
+            .map_err(|e| cannot(&e))?;
+        zip.write_all(xml).map_err(|e| cannot(&e))?;
+        zip.add_directory("binaries/linux64/", options)
+            .map_err(|e| cannot(&e))?;
+        zip.start_file(format!("binaries/linux64/{identifier}.so"), options)
+            .map_err(|e| cannot(&e))?;
+        zip.write_all(binary).map_err(|e| cannot(&e))?;
+        zip.finish().map_err(|e| cannot(&e))?;
+        Ok(())
+    })();
+    match result.and_then(|()| std::fs::rename(&partial, path).map_err(|e| cannot(&e))) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            Err(e)
+        }
+    }
+}
