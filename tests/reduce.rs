@@ -344,3 +344,199 @@ fn truck_keeps_its_first_flexible_mode_at_the_default_point_only() {
         "{text}"
     );
 }
+
+/// `bgc sweep FILE --interpret ARGS -o DIR` (a fresh folder), the folder.
+fn sweep(input: &Path, name: &str, args: &[&str]) -> PathBuf {
+    let dir = tmp(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut all = vec![
+        "sweep",
+        input.to_str().unwrap(),
+        "--interpret",
+        "--quiet",
+        "-o",
+        dir.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    let out = bgc(&all);
+    assert!(
+        out.status.success(),
+        "bgc sweep failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir
+}
+
+/// The header line of a conditioned chain, e.g. `// conditioned v1->link: RA 0.0050 at v1`.
+fn conditioned_line<'t>(text: &'t str, bonds: &str) -> Option<&'t str> {
+    text.lines()
+        .find(|l| l.starts_with(&format!("// conditioned {bonds}:")))
+}
+
+/// Over a region, a bond is conditioned only if it is at every point: with the
+/// coupling stiff at one point (kc = 50, the second oscillator loads the first), the
+/// coupling is kept; over the soft points only, it is conditioned, with the largest RA
+/// of those points, which is the RA a reduction at the softest-but-one point (kc = 1,
+/// the worst) finds on its own.
+#[test]
+fn over_a_region_a_bond_goes_only_if_inactive_at_every_point() {
+    let input = root().join("tests/reduce/two_oscillators.bg");
+    let dir = sweep(&input, "two_sweep", &["--grid", "kc=0.5,1,50"]);
+    let dir_s = dir.to_str().unwrap();
+
+    let all = tmp("two_all.bg");
+    let text = reduce(&input, &all, &["--over", dir_s]);
+    let body_all = std::fs::read_to_string(&all).unwrap();
+    assert!(text.contains("region: 3 of the 3 points"), "{text}");
+    assert!(
+        body_all.contains("// kept v1->link although inactive")
+            && body_all.contains("it is not conditioned the same way at every point of the region"),
+        "{body_all}"
+    );
+    assert!(body_all.contains("I mass2 = m2;"), "{body_all}");
+
+    let soft = tmp("two_soft.bg");
+    let text = reduce(&input, &soft, &["--over", dir_s, "--where", "kc < 10"]);
+    assert!(text.contains("region: 2 of the 3 points"), "{text}");
+    assert!(text.contains("1 outside --where"), "{text}");
+    let body_soft = std::fs::read_to_string(&soft).unwrap();
+    assert!(!body_soft.contains("I mass2"), "{body_soft}");
+    assert!(body_soft.contains("param kc = 1 [N/m];"), "{body_soft}");
+    assert!(
+        body_soft.contains("// Valid over a region: 2 points of sweep")
+            && body_soft.contains("kc in [0.5, 1]"),
+        "{body_soft}"
+    );
+    // The region's RA is its worst point's: a reduction at kc = 1 alone gives it, and
+    // it is larger than the one at kc = 0.5.
+    let at_1 = tmp("two_at_1.bg");
+    reduce(&input, &at_1, &["--no-validate", "--set", "kc=1"]);
+    let at_05 = tmp("two_at_05.bg");
+    reduce(&input, &at_05, &["--no-validate", "--set", "kc=0.5"]);
+    let ra = |path: &Path| {
+        let text = std::fs::read_to_string(path).unwrap();
+        let line = conditioned_line(&text, "v1->link")
+            .unwrap_or_else(|| panic!("{text}"))
+            .to_string();
+        line
+    };
+    assert_eq!(ra(&soft), ra(&at_1));
+    assert_ne!(ra(&at_1), ra(&at_05));
+    // Everything below the header is the single-point reduction at the worst point.
+    assert_eq!(body(&soft), body(&at_1));
+}
+
+/// A region refuses what it cannot be: another model's sweep, other consts, an unknown
+/// column (with a suggestion), an empty region; a failed point is never in it.
+#[test]
+fn a_region_refuses_other_models_unknown_columns_and_empty_regions() {
+    let input = root().join("tests/reduce/two_oscillators.bg");
+    let dir = sweep(&input, "two_sweep_refusals", &["--grid", "kc=0.5,1"]);
+    let dir_s = dir.to_str().unwrap();
+    let out = tmp("refused.bg");
+    let out_s = out.to_str().unwrap();
+    let run = |file: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "reduce",
+            file.to_str().unwrap(),
+            "-o",
+            out_s,
+            "--over",
+            dir_s,
+        ];
+        args.extend_from_slice(extra);
+        let o = bgc(&args);
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+
+    let other = root().join("tests/reduce/small_damper.bg");
+    let (code, err) = run(&other, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("is a sweep of another model"), "{err}");
+
+    let (code, err) = run(&input, &["--where", "kc_ < 1"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("no column `kc_`") && err.contains("did you mean `kc`?"),
+        "{err}"
+    );
+
+    let (code, err) = run(&input, &["--where", "kc > 100"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("the region is empty: 0 of the 2 points"),
+        "{err}"
+    );
+
+    let (code, err) = run(&input, &["--set", "kc=2"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--set: the parameters of every point come from the sweep"),
+        "{err}"
+    );
+
+    let (code, err) = run(&input, &["--threshold", "0.2"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--threshold 0.2: the sweep used 0.05"),
+        "{err}"
+    );
+
+    // A failed point is never in the region, whatever --where says.
+    let points = dir.join("points.csv");
+    let csv = std::fs::read_to_string(&points).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    lines[2] = lines[2].replace(",ok,", ",failed,");
+    std::fs::write(&points, lines.join("\n") + "\n").unwrap();
+    let text = reduce(&input, &out, &["--over", dir_s, "--no-validate"]);
+    assert!(
+        text.contains("region: 1 of the 2 points") && text.contains("(1 failed"),
+        "{text}"
+    );
+
+    // Consts: a file with a const, swept with one value, reduced with another.
+    let with_const = tmp("with_const.bg");
+    let source = std::fs::read_to_string(&input).unwrap().replace(
+        "param kc = 0.5 [N/m];",
+        "const soft = 1;\n    param kc = 0.5 * soft [N/m];",
+    );
+    std::fs::write(&with_const, source).unwrap();
+    let dir2 = sweep(
+        &with_const,
+        "const_sweep",
+        &["--const", "soft=1", "--grid", "kc=0.5,1"],
+    );
+    let o = bgc(&[
+        "reduce",
+        with_const.to_str().unwrap(),
+        "-o",
+        out_s,
+        "--over",
+        dir2.to_str().unwrap(),
+        "--const",
+        "soft=2",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--const soft: the sweep used 1, given here 2"),
+        "{err}"
+    );
+    let o = bgc(&[
+        "reduce",
+        with_const.to_str().unwrap(),
+        "-o",
+        out_s,
+        "--over",
+        dir2.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--const soft: the sweep used 1, given here not given"),
+        "{err}"
+    );
+}

@@ -61,7 +61,33 @@ impl FrontEnd {
 /// `const`s.
 pub fn front_end(path: &Path, consts: &[(String, f64)], until: Until) -> FrontEnd {
     let mut sources = Sources::default();
-    let (graph, mut diagnostics) = elaborate_file(&mut sources, path, consts);
+    let (graph, diagnostics) = elaborate_file(&mut sources, path, consts);
+    later_stages(sources, graph, diagnostics, until)
+}
+
+/// [`front_end`] on `text` held in memory, as if it were the contents of `path` (which
+/// names it in diagnostics and against which its imports and tables resolve; it need
+/// not exist): how a program checks a model it generated before writing it.
+pub fn front_end_text(
+    path: &Path,
+    text: String,
+    consts: &[(String, f64)],
+    until: Until,
+) -> FrontEnd {
+    let mut sources = Sources::default();
+    let id = sources.add(path, text);
+    let (graph, diagnostics) = crate::elaborate::elaborate_source(&mut sources, id, consts);
+    later_stages(sources, graph, diagnostics, until)
+}
+
+/// Causality and equations after elaboration, when asked for and elaboration found no
+/// error.
+fn later_stages(
+    sources: Sources,
+    graph: Option<Graph>,
+    mut diagnostics: Vec<Diagnostic>,
+    until: Until,
+) -> FrontEnd {
     let graph = graph.filter(|_| !has_errors(&diagnostics));
     let system = match (&graph, until) {
         (Some(g), Until::System) => {
@@ -110,5 +136,28 @@ pub fn compile_file_tracked(
         Some(s) => Ok((s, rendered)),
         None if rendered.trim().is_empty() => Err(format!("{}: no model produced", path.display())),
         None => Err(rendered.trim_end().to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A model that exists only in memory is checked, and its diagnostics show the
+    /// text in memory under the path it was given.
+    #[test]
+    fn text_in_memory_is_checked_and_rendered_from_memory() {
+        let path = Path::new("/nonexistent/folder/reduced.bg");
+        let text = "model m {\n    I mass = undefined_name;\n}\n".to_string();
+        let fe = front_end_text(path, text, &[], Until::System);
+        assert!(fe.has_errors() && fe.system.is_none());
+        let rendered = fe.rendered();
+        assert!(rendered.contains("reduced.bg:2:"), "{rendered}");
+        assert!(rendered.contains("I mass = undefined_name;"), "{rendered}");
+
+        let good =
+            "model m {\n    Se s = 1;\n    1 j;\n    R r = 2;\n    s -> j;\n    j -> r;\n}\n";
+        let fe = front_end_text(path, good.to_string(), &[], Until::System);
+        assert!(!fe.has_errors(), "{}", fe.rendered());
     }
 }

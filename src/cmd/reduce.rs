@@ -1,5 +1,8 @@
 //! `bgc reduce FILE [--const N=V] [--set N=V] [--threshold X] -o REDUCED.bg`: writes
-//! the proper model of one operating point as a new `.bg` file.
+//! the proper model of one operating point as a new `.bg` file;
+//! `bgc reduce FILE --over SWEEP_DIR [--where COND] -o REDUCED.bg` the proper model of
+//! a region of a sweep ([`region`]: the same steps on the region's worst point, keeping
+//! every conditioning that does not hold at all of the region's points).
 //!
 //! The analysis is the one `bgc activity --interpret` prints (same run options, same
 //! threshold). Its result is joined to the elaborated graph by names:
@@ -17,24 +20,27 @@
 //!
 //! It never writes a model that cannot be simulated: when the conditioned model keeps
 //! a causality issue after removal, nothing is written and the issues are listed; the
-//! written file is compiled again (parse, elaboration, causality, equations) and
-//! deleted with the diagnostics if that fails.
+//! text to be written is compiled first (parse, elaboration, causality, equations, in
+//! memory) and written only if that succeeds, else its diagnostics are shown against
+//! that text and nothing is written.
 //!
 //! Validation (skipped with `--no-validate`): both models are run on the same inputs
 //! by `bgc compare` (residual sums of every common output), and the state counts and
 //! the run times of one interpreted run of each are printed.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use bgc_lang::driver::{front_end, Until};
+use bgc_lang::driver::{front_end, front_end_text, Until};
 use bgc_lang::elaborate::{BondId, ElementId};
 use bgc_lang::interpret::Interpreter;
 use bgc_lang::reduce::{apply, emit, Edit, NewSource};
 use bgc_runtime::activity::{analyze, ActivityReport, AnalysisOptions, Replacement, Role};
 use bgc_runtime::cli::{parse_overrides, solve_options, with_model_defaults, ActivityArgs};
+
+mod region;
 use bgc_runtime::solve::simulate;
 use bgc_runtime::Model;
 
@@ -48,6 +54,16 @@ pub struct Args {
     /// Do not run the full and the reduced model against each other.
     #[arg(long)]
     pub no_validate: bool,
+    /// Reduce over a region of this sweep folder (`bgc sweep FILE ... -o DIR`): a bond
+    /// is conditioned only if it is at every point of the region; the run options are
+    /// the sweep's.
+    #[arg(long, value_name = "SWEEP_DIR")]
+    pub over: Option<PathBuf>,
+    /// The region: the sweep's points whose `points.csv` columns satisfy this, e.g.
+    /// `flexible.max_ra < 0.03` or `m_L <= 300 && omega > 2` (`<`, `<=`, `>`, `>=`,
+    /// `==`, `!=`, `&&`, `||`, parentheses; default: every point that ran).
+    #[arg(long = "where", value_name = "COND", requires = "over")]
+    pub region_condition: Option<String>,
     /// The run and the analysis; `-o` names the reduced model's file (required).
     #[command(flatten)]
     pub activity: ActivityArgs,
@@ -55,18 +71,19 @@ pub struct Args {
 
 /// The edit the activity analysis asks for: conditioned bonds replaced, driven
 /// partitions and removable sets removed.
-pub fn plan(report: &ActivityReport, keep: &BTreeSet<usize>) -> (Edit, Vec<String>) {
+/// `keep` maps the conditioned chains to keep (indices into `report.conditioned`) to
+/// why they are kept.
+pub fn plan(report: &ActivityReport, keep: &BTreeMap<usize, &str>) -> (Edit, Vec<String>) {
     let mut edit = Edit::default();
     let mut why = Vec::new();
     // Elements a kept chain joins: their partitions stay.
     let mut held: BTreeSet<&str> = BTreeSet::new();
     for (i, c) in report.conditioned.iter().enumerate() {
-        if !keep.contains(&i) {
+        let Some(reason) = keep.get(&i) else {
             continue;
-        }
+        };
         why.push(format!(
-            "kept {} although inactive ({}): conditioning it would leave a storage element \
-             in derivative causality",
+            "kept {} although inactive ({}): {reason}",
             c.bonds.join(", "),
             c.ends
                 .iter()
@@ -87,7 +104,7 @@ pub fn plan(report: &ActivityReport, keep: &BTreeSet<usize>) -> (Edit, Vec<Strin
         held.extend(elements.iter().map(String::as_str));
     }
     for (i, c) in report.conditioned.iter().enumerate() {
-        if keep.contains(&i) {
+        if keep.contains_key(&i) {
             continue;
         }
         let ras: Vec<String> = c
@@ -162,13 +179,6 @@ fn fail(message: &str, code: u8) -> ExitCode {
     ExitCode::from(code)
 }
 
-fn fe_rendered(
-    sources: &bgc_lang::diagnostic::Sources,
-    d: &[bgc_lang::diagnostic::Diagnostic],
-) -> String {
-    bgc_lang::render_diagnostics(sources, d)
-}
-
 fn header_lines(
     file: &Path,
     report: &ActivityReport,
@@ -236,10 +246,130 @@ fn chains_near(
         .collect()
 }
 
+/// One run of `model` with `options` (its `--set` included) and the activity analysis
+/// of it, with the run's wall time.
+pub fn analyze_at<M: Model>(
+    model: &M,
+    options: &ActivityArgs,
+) -> Result<(ActivityReport, Duration), String> {
+    let info = model.info();
+    let overrides = parse_overrides(info, &options.sim.set)?;
+    let k = model.prepare(&overrides);
+    let sim_args = with_model_defaults(&options.sim, info, &k);
+    let t_end = sim_args
+        .solver
+        .t_end
+        .unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
+    let window = (options.from.unwrap_or(0.0), options.to.unwrap_or(t_end));
+    let started = Instant::now();
+    let sim = simulate(model, &k, &solve_options(&sim_args, Some(window)))
+        .map_err(|e| format!("the full model's run failed: {e}"))?;
+    let elapsed = started.elapsed();
+    let report = analyze(
+        info,
+        &sim.measurement,
+        &AnalysisOptions {
+            threshold: options.threshold,
+        },
+    );
+    Ok((report, elapsed))
+}
+
+/// The analysis the reduction follows, at one point or over a region.
+struct Analysis {
+    /// The run options of the point the model is reduced at (its `--set` included):
+    /// the command line's, or the sweep's at the region's worst point.
+    options: ActivityArgs,
+    report: ActivityReport,
+    /// One run of the full model at that point.
+    full_time: Duration,
+    /// Conditioned chains kept because they are not conditioned at every point of
+    /// the region.
+    region_keep: BTreeSet<usize>,
+    /// Header lines describing the region.
+    region_header: Vec<String>,
+}
+
+fn analysis_at_one_point(args: &Args, full: &Interpreter) -> Result<Analysis, (String, u8)> {
+    // Bad names are usage errors, before anything runs.
+    parse_overrides(full.info(), &args.activity.sim.set).map_err(|e| (e, 2))?;
+    if !(args.activity.threshold.is_finite() && args.activity.threshold >= 0.0) {
+        return Err(("--threshold must be a number >= 0".into(), 2));
+    }
+    let (report, full_time) = analyze_at(full, &args.activity).map_err(|e| (e, 1))?;
+    Ok(Analysis {
+        options: args.activity.clone(),
+        report,
+        full_time,
+        region_keep: BTreeSet::new(),
+        region_header: Vec::new(),
+    })
+}
+
+fn analysis_over_region(
+    args: &Args,
+    dir: &Path,
+    full: &Interpreter,
+) -> Result<Analysis, (String, u8)> {
+    let usage = |e: String| (e, 2);
+    let sweep = region::read_sweep(dir).map_err(usage)?;
+    region::check_same_model(dir, &sweep.record, &args.file, &args.consts).map_err(usage)?;
+    let options = region::run_options(dir, &sweep.record, &args.activity).map_err(usage)?;
+    let (points, summary) =
+        region::select(dir, &sweep, args.region_condition.as_deref()).map_err(usage)?;
+    eprintln!("region: {summary}");
+    let reports = region::analyze_points(full, &options, &points).map_err(|e| (e, 1))?;
+    let combined = region::combine(&reports);
+    let worst = &points[combined.worst];
+    let mut options = options;
+    options.sim.set = worst.set.clone();
+    // The speed-up compares one run of each model, alone, at the worst point.
+    let (_, full_time) = analyze_at(full, &options).map_err(|e| (e, 1))?;
+    let condition = args
+        .region_condition
+        .as_deref()
+        .map_or(String::new(), |c| format!(" where `{c}`"));
+    let region_header = vec![
+        format!(
+            "Valid over a region: {} points of sweep {}{condition} ({}).",
+            points.len(),
+            dir.display(),
+            region::ranges(&sweep.record, &points)
+        ),
+        if combined.common == 0 {
+            format!(
+                "No bond is conditioned the same way at every one of these points, so none is \
+                 conditioned; defaults are sweep point {}'s.",
+                worst.index
+            )
+        } else {
+            format!(
+                "A bond is conditioned only if it is, the same way, at every one of these points \
+                 ({} such); each RA below is its largest over them. Defaults are the worst \
+                 point's (sweep point {}), where the removed bonds come closest to the threshold.",
+                combined.common, worst.index
+            )
+        },
+    ];
+    Ok(Analysis {
+        options,
+        report: combined.report,
+        full_time,
+        region_keep: combined.keep,
+        region_header,
+    })
+}
+
 pub fn run(args: Args) -> ExitCode {
     let Some(out_path) = args.activity.sim.output.clone() else {
         return fail("bgc reduce needs -o REDUCED.bg, the file to write", 2);
     };
+    if args.region_condition.is_some() && args.over.is_none() {
+        return fail(
+            "--where selects points of a sweep: give the sweep with --over SWEEP_DIR",
+            2,
+        );
+    }
     let consts = match super::build::parse_consts(&args.consts) {
         Ok(c) => c,
         Err(e) => return fail(&e, 2),
@@ -251,36 +381,19 @@ pub fn run(args: Args) -> ExitCode {
     };
     let full = Interpreter::new(system);
     let info = full.info();
-    let overrides = match parse_overrides(info, &args.activity.sim.set) {
+    let analysis = match &args.over {
+        Some(dir) => analysis_over_region(&args, dir, &full),
+        None => analysis_at_one_point(&args, &full),
+    };
+    let analysis = match analysis {
+        Ok(a) => a,
+        Err((message, code)) => return fail(&message, code),
+    };
+    let report = &analysis.report;
+    let overrides = match parse_overrides(info, &analysis.options.sim.set) {
         Ok(o) => o,
         Err(e) => return fail(&e, 2),
     };
-    if !(args.activity.threshold.is_finite() && args.activity.threshold >= 0.0) {
-        return fail("--threshold must be a number >= 0", 2);
-    }
-    let k = full.prepare(&overrides);
-    let sim_args = with_model_defaults(&args.activity.sim, info, &k);
-    let t_end = sim_args
-        .solver
-        .t_end
-        .unwrap_or(bgc_runtime::cli::DEFAULT_END_TIME);
-    let window = (
-        args.activity.from.unwrap_or(0.0),
-        args.activity.to.unwrap_or(t_end),
-    );
-    let started = Instant::now();
-    let sim = match simulate(&full, &k, &solve_options(&sim_args, Some(window))) {
-        Ok(s) => s,
-        Err(e) => return fail(&format!("the full model's run failed: {e}"), 1),
-    };
-    let full_time = started.elapsed();
-    let report = analyze(
-        info,
-        &sim.measurement,
-        &AnalysisOptions {
-            threshold: args.activity.threshold,
-        },
-    );
     // The analysis's verdict on the split model; the written model is checked again
     // by the language's own causality stage below, which has the last word.
     let causality_issues: Vec<String> = report
@@ -309,9 +422,19 @@ pub fn run(args: Args) -> ExitCode {
         .map(|i| i.element.clone())
         .collect();
     let mut radius = 0;
-    let (applied, header, reduced_system, text) = loop {
-        let keep = chains_near(&report, &graph, &issue_elements, radius);
-        let (edit, mut header) = plan(&report, &keep);
+    let (applied, reduced_system) = loop {
+        let mut keep: BTreeMap<usize, &str> = BTreeMap::new();
+        for i in chains_near(report, &graph, &issue_elements, radius) {
+            keep.insert(
+                i,
+                "conditioning it would leave a storage element in derivative causality",
+            );
+        }
+        for &i in &analysis.region_keep {
+            keep.entry(i)
+                .or_insert("it is not conditioned the same way at every point of the region");
+        }
+        let (edit, mut header) = plan(report, &keep);
         for (p, o) in overrides.iter().enumerate() {
             if let (Some(v), Some(param)) = (o, info.parameters.get(p)) {
                 header.push(format!("parameter {} set to {v}", param.name));
@@ -321,22 +444,25 @@ pub fn run(args: Args) -> ExitCode {
             Ok(a) => a,
             Err(e) => return fail(&format!("cannot reduce {}: {e}", args.file.display()), 1),
         };
+        let mut lines = analysis.region_header.clone();
+        lines.extend(header);
         let text = emit(
             &applied.graph,
-            &header_lines(&args.file, &report, &header, &applied.notes),
+            &header_lines(&args.file, report, &lines, &applied.notes),
         );
-        if let Err(e) = std::fs::write(&out_path, &text) {
-            return fail(&format!("cannot write {}: {e}", out_path.display()), 1);
-        }
-        let fe = front_end(&out_path, &[], Until::System);
+        // Checked in memory before anything is written: diagnostics of a model that
+        // cannot be simulated show the text that would have been written.
+        let fe = front_end_text(&out_path, text.clone(), &[], Until::System);
         let check = fe
             .system
-            .ok_or_else(|| fe_rendered(&fe.sources, &fe.diagnostics));
-        if check.is_err() {
-            let _ = std::fs::remove_file(&out_path);
-        }
+            .ok_or_else(|| bgc_lang::render_diagnostics(&fe.sources, &fe.diagnostics));
         match check {
-            Ok(system) => break (applied, header, system, text),
+            Ok(system) => {
+                if let Err(e) = std::fs::write(&out_path, &text) {
+                    return fail(&format!("cannot write {}: {e}", out_path.display()), 1);
+                }
+                break (applied, system);
+            }
             Err(rendered) if radius >= 6 || issue_elements.is_empty() => {
                 let analysis = if causality_issues.is_empty() {
                     String::new()
@@ -356,7 +482,6 @@ pub fn run(args: Args) -> ExitCode {
             Err(_) => radius += 1,
         }
     };
-    let _ = (header, text);
     let reduced = Interpreter::new(reduced_system);
     eprintln!(
         "wrote {}: elements {} -> {}, bonds {} -> {}, states {} -> {}",
@@ -371,18 +496,27 @@ pub fn run(args: Args) -> ExitCode {
     if args.no_validate {
         return ExitCode::SUCCESS;
     }
-    validate(&args, &out_path, &reduced, full_time)
+    validate(
+        &args,
+        &analysis.options,
+        &out_path,
+        &reduced,
+        analysis.full_time,
+    )
 }
 
+/// Runs the full and the reduced model against each other at the point reduced at
+/// (`options`, its `--set` included): one timed run of the reduced model, then
+/// `bgc compare`'s residual sums of every common output.
 fn validate(
     args: &Args,
+    options: &ActivityArgs,
     out_path: &Path,
     reduced: &Interpreter,
-    full_time: std::time::Duration,
+    full_time: Duration,
 ) -> ExitCode {
     let kb = reduced.prepare(&vec![None; reduced.info().parameters.len()]);
-    let sim_b = with_model_defaults(&args.activity.sim, reduced.info(), &kb);
-    let mut sim_b = sim_b;
+    let mut sim_b = with_model_defaults(&options.sim, reduced.info(), &kb);
     sim_b.set.clear();
     let started = Instant::now();
     if let Err(e) = simulate(reduced, &kb, &solve_options(&sim_b, None)) {
@@ -397,7 +531,7 @@ fn validate(
     );
     // The reduced model has the `--set` values as defaults; only top-level names are
     // the same in both files, so the comparison passes them to both.
-    let sim = &args.activity.sim;
+    let sim = &options.sim;
     super::compare::run(super::compare::Args {
         file_a: args.file.clone(),
         file_b: out_path.to_path_buf(),

@@ -1,4 +1,13 @@
 //! Equation building, hoisting: parameter-only sub-expressions become run-time constants.
+//!
+//! A constant is named after the expression it stands for, in words, so that a reader
+//! of `bgc equations` or of generated code can place it: `front.tyre.c4 / front.tyre.P`
+//! is `c_front_tyre_c4_per_P` (the parameters' common owner first, then their own
+//! names), `2 * pi / len` is `c_2_pi_per_len`. An expression too long to read as a
+//! name (or holding a number that is no small integer, `pi` or `0.5`, or an operator
+//! other than `+ - * / ^` and calls) is named after the variable it was hoisted from
+//! (`c_gravity_x`). Names are made unique against every constant, variable and
+//! parameter (`intern_constant`).
 
 use super::*;
 
@@ -8,12 +17,14 @@ pub(super) fn hoist(b: &mut Builder, e: &IrExpr, hint: &str) -> IrExpr {
         return if matches!(e, Expr::Leaf(_)) {
             e.clone()
         } else {
-            let hint = ["e_", "f_", "d_"]
-                .iter()
-                .find_map(|p| hint.strip_prefix(p))
-                .unwrap_or(hint)
-                .to_string();
-            Expr::Leaf(Leaf::Const(b.intern_constant(e.clone(), &hint)))
+            let name = constant_name(b, e).unwrap_or_else(|| {
+                ["e_", "f_", "d_"]
+                    .iter()
+                    .find_map(|p| hint.strip_prefix(p))
+                    .unwrap_or(hint)
+                    .to_string()
+            });
+            Expr::Leaf(Leaf::Const(b.intern_constant(e.clone(), &name)))
         };
     }
     if let Some(h) = hoist_product(b, e, hint) {
@@ -97,4 +108,81 @@ pub(super) fn expr_size(e: &IrExpr) -> usize {
     e.for_each_leaf(&mut |_| n += 1);
     // Leaves dominate; inner nodes are at most as many as leaves plus unary chains.
     2 * n + 1
+}
+
+/// Longest name (after `c_`) taken from an expression's words.
+const MAX_WORDS_LEN: usize = 40;
+
+/// The expression in words (see the module documentation), `None` when it does not
+/// read as a short name.
+fn constant_name(b: &Builder, e: &IrExpr) -> Option<String> {
+    // The parameters' paths, to take out their common owner (`front.tyre.`).
+    let mut paths: Vec<Vec<&str>> = Vec::new();
+    e.for_each_leaf(&mut |l| {
+        if let Leaf::Param(p) = l {
+            paths.push(b.g.params[*p].name.split('.').collect());
+        }
+    });
+    let mut owner: Vec<&str> = paths.first().cloned().unwrap_or_default();
+    owner.pop();
+    for p in &paths {
+        let common = owner.iter().zip(p).take_while(|(a, b)| a == b).count();
+        // Every parameter keeps at least its own last segment.
+        owner.truncate(common.min(p.len() - 1));
+    }
+    let mut out: Vec<String> = owner.iter().map(|s| s.to_string()).collect();
+    words(b, e, owner.len(), &mut out)?;
+    let name = sanitize(&out.join("_"));
+    (name.len() <= MAX_WORDS_LEN).then_some(name)
+}
+
+fn words(b: &Builder, e: &IrExpr, owner: usize, out: &mut Vec<String>) -> Option<()> {
+    match e {
+        Expr::Num(v) if (v - std::f64::consts::PI).abs() <= 4.0 * f64::EPSILON => {
+            out.push("pi".into())
+        }
+        Expr::Num(v) if *v == 0.5 => out.push("half".into()),
+        Expr::Num(v) if v.fract() == 0.0 && v.abs() < 1e6 => {
+            if *v < 0.0 {
+                out.push("neg".into());
+            }
+            out.push(format!("{}", v.abs() as i64));
+        }
+        Expr::Num(_) => return None,
+        Expr::Leaf(Leaf::Param(p)) => {
+            let name = &b.g.params[*p].name;
+            let segments: Vec<&str> = name.split('.').collect();
+            out.push(segments[owner..].join("_"));
+        }
+        Expr::Leaf(Leaf::Const(c)) => {
+            let name = &b.constants[c.0].name;
+            out.push(name.strip_prefix("c_").unwrap_or(name).to_string());
+        }
+        Expr::Leaf(_) => return None,
+        Expr::Neg(a) => {
+            out.push("neg".into());
+            words(b, a, owner, out)?;
+        }
+        Expr::Bin(op, x, y) => {
+            let word = match op {
+                BinOp::Mul => None,
+                BinOp::Div => Some("per"),
+                BinOp::Add => Some("plus"),
+                BinOp::Sub => Some("minus"),
+                BinOp::Pow => Some("pow"),
+                _ => return None,
+            };
+            words(b, x, owner, out)?;
+            out.extend(word.map(String::from));
+            words(b, y, owner, out)?;
+        }
+        Expr::Call(f, args) => {
+            out.push(f.name().into());
+            for a in args {
+                words(b, a, owner, out)?;
+            }
+        }
+        Expr::Not(_) | Expr::If(..) | Expr::Table(..) => return None,
+    }
+    Some(())
 }

@@ -45,7 +45,18 @@ impl<'g> Builder<'g> {
         let clean = format!("c_{}", sanitize(name));
         let mut name = clean.clone();
         let mut k = 2;
-        while self.constants.iter().any(|c| c.name == name) {
+        // Distinct from every constant, variable and parameter: the listing shows them
+        // side by side (the truck has a parameter `c_m`).
+        let taken = |n: &str| {
+            self.constants.iter().any(|c| c.name == n)
+                || self.names.contains(n)
+                || self
+                    .g
+                    .params
+                    .iter()
+                    .any(|p| p.name == n || sanitize(&p.name) == n)
+        };
+        while taken(&name) {
             name = format!("{clean}_{k}");
             k += 1;
         }
