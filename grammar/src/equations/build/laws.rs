@@ -42,7 +42,7 @@ impl<'g> Builder<'g> {
         if let Some(i) = self.constants.iter().position(|c| c.expr == expr) {
             return ConstId(i);
         }
-        let clean = format!("c_{}", sanitize(name));
+        let clean = sanitize(&format!("c_{name}"));
         let mut name = clean.clone();
         let mut k = 2;
         // Distinct from every constant, variable and parameter: the listing shows them
