@@ -7,6 +7,9 @@
 //! - generated `derivatives`, `instrumented` efforts and flows, `outputs`, `jacobian`,
 //!   `stored_energy`, `prepare` and `initial_state` agree with the interpreter of the
 //!   same system to 1e-12 relative;
+//! - both give the same Jacobian pattern, and their compressed Jacobians (one
+//!   `jacobian_times` pass per group of structurally orthogonal columns) equal the
+//!   dense one to 1e-12;
 //! - the exact Jacobian agrees with central differences of `derivatives` to 1e-6
 //!   (relative to the row's largest entry);
 //! - for random graphs (all I and C linear), `d/dt sum E = P_sources - P_R`, which is
@@ -18,6 +21,7 @@
 
 use bgc_codegen_example::{random_graph, registry::ENTRIES, Entry, Source};
 use bgc_lang::interpret::Interpreter;
+use bgc_runtime::sparsity::CompressedJacobian;
 use bgc_runtime::{ElementKind, Model};
 use proptest::prelude::*;
 
@@ -141,6 +145,7 @@ fn compare(entry: &Entry, generated: &dyn Model, interp: &Interpreter, seed: u64
         generated.jacobian(t, &x, &k, &mut jg);
         interp.jacobian(t, &x, &k, &mut ji);
         assert_all_close("jacobian", m, &jg, &ji, 1e-12);
+        check_compressed(m, generated, interp, t, &x, &k, &jg, &mut rng);
 
         let (mut sg, mut si) = (vec![0.0; n], vec![0.0; n]);
         generated.stored_energy(&x, &k, &mut sg);
@@ -153,6 +158,62 @@ fn compare(entry: &Entry, generated: &dyn Model, interp: &Interpreter, seed: u64
         }
     }
     fd_checked
+}
+
+/// The sparse path against the dense Jacobian `dense` (the independent check): both
+/// backends give the same structural pattern, `jacobian_times` equals the dense
+/// product with a random vector, and the compressed Jacobian (one pass per group of
+/// structurally orthogonal columns) equals the dense one, so the pattern misses no
+/// entry and no group shares a row.
+#[allow(clippy::too_many_arguments)]
+fn check_compressed(
+    m: &str,
+    generated: &dyn Model,
+    interp: &Interpreter,
+    t: f64,
+    x: &[f64],
+    k: &[f64],
+    dense: &[f64],
+    rng: &mut Rng,
+) {
+    let n = x.len();
+    let pg = generated.jacobian_pattern().expect("generated pattern");
+    let pi = interp.jacobian_pattern().expect("interpreter pattern");
+    assert_eq!(pg, pi, "{m}: jacobian pattern");
+    assert!(pg.is_valid(n), "{m}: malformed pattern");
+    let v: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+    let product: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| dense[i * n + j] * v[j]).sum())
+        .collect();
+    for (label, model) in [
+        ("generated", generated),
+        ("interpreter", interp as &dyn Model),
+    ] {
+        let mut jv = vec![0.0; n];
+        model.jacobian_times(t, x, k, &v, &mut jv);
+        for i in 0..n {
+            let scale: f64 = (0..n).map(|j| (dense[i * n + j] * v[j]).abs()).sum();
+            assert!(
+                (jv[i] - product[i]).abs() <= 1e-12 * scale
+                    || (jv[i].is_nan() && product[i].is_nan()),
+                "{m}: {label} jacobian_times[{i}] {} vs dense {}",
+                jv[i],
+                product[i]
+            );
+        }
+        let mut c = CompressedJacobian::for_model(model).expect("a pattern");
+        assert!(c.groups.is_orthogonal(c.pattern.as_ref()), "{m}: groups");
+        c.evaluate(model, t, x, k);
+        let mut jc = vec![f64::NAN; n * n];
+        c.write_dense(&mut jc);
+        assert_all_close(
+            &format!("{label} compressed jacobian"),
+            m,
+            &jc,
+            dense,
+            1e-12,
+        );
+    }
 }
 
 /// The Jacobian against central differences, entry by entry, to 1e-6 of the row's
@@ -556,4 +617,56 @@ fn generated_and_interpreted_runs_agree() {
         runs += 1;
     }
     assert!(runs >= 20, "only {runs} models were run");
+}
+
+/// The implicit methods give the same run with dense and with sparse linear algebra
+/// (the same Jacobian, a different LU: the trajectories agree to the Newton
+/// tolerance, far inside the error control's).
+#[test]
+fn sparse_and_dense_linear_algebra_give_the_same_run() {
+    use bgc_runtime::solve::{simulate_with, LinearAlgebra, Method, Output, SolveOptions};
+    let mut runs = 0;
+    for method in [Method::Bdf, Method::Esdirk34] {
+        let options = SolveOptions {
+            method,
+            t_end: 0.2,
+            output: Output::Grid(0.02),
+            ..SolveOptions::default()
+        };
+        for entry in ENTRIES {
+            let Ok(generated) = entry.model else { continue };
+            if generated.info().states.is_empty() {
+                continue;
+            }
+            let m = entry.module;
+            let k = generated.prepare(&[]);
+            let dense = simulate_with(generated, &k, &options, Some(LinearAlgebra::Dense))
+                .expect("the run starts");
+            let sparse = simulate_with(generated, &k, &options, Some(LinearAlgebra::Sparse))
+                .expect("the run starts");
+            assert_eq!(dense.times, sparse.times, "{m}: output times");
+            assert_eq!(
+                dense.failure.is_some(),
+                sparse.failure.is_some(),
+                "{m}: failure"
+            );
+            let n = generated.info().states.len();
+            let scale: Vec<f64> = (0..n)
+                .map(|i| dense.states.iter().map(|x| x[i].abs()).fold(1e-3, f64::max))
+                .collect();
+            for (xd, xs) in dense.states.iter().zip(&sparse.states) {
+                for i in 0..n {
+                    assert!(
+                        (xd[i] - xs[i]).abs() <= 1e-4 * scale[i],
+                        "{m} ({}): state {i}: dense {} vs sparse {}",
+                        method.name(),
+                        xd[i],
+                        xs[i]
+                    );
+                }
+            }
+            runs += 1;
+        }
+    }
+    assert!(runs >= 40, "only {runs} runs");
 }

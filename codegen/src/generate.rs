@@ -6,8 +6,10 @@
 //!   in a module to include several models into one crate (each defines `MODEL`).
 //! - One generic `eval<T: Scalar, INSTRUMENT, OUTPUTS>` holds one `let` per causal
 //!   assignment, named after the bond or element it computes; `derivatives`,
-//!   `instrumented`, `outputs` and `jacobian` (forward mode over `Dual`, one pass per
-//!   state column) all call it, so there is one copy of the equations. The derivative
+//!   `instrumented`, `outputs`, `jacobian` (forward mode over `Dual`, one pass per
+//!   state column) and `jacobian_times` (one pass seeded with a vector: `J v`) all
+//!   call it, so there is one copy of the equations. The Jacobian's structural
+//!   pattern is literal data (`JACOBIAN_ROW_STARTS`, `JACOBIAN_COLUMNS`). The derivative
 //!   path has no maps, no dynamic dispatch and no allocation: states, parameters and
 //!   results are fixed-size arrays.
 //! - The arithmetic is `bgc_lang::expr::semantics`, the interpreter's: the same folding
@@ -20,6 +22,7 @@
 //! - Metadata (`ModelInfo`) is literal data, built once on first use.
 
 use bgc_lang::equations::ir::{ConstId, IrExpr, Leaf, ParamId, StateId, Step, System};
+use bgc_lang::equations::sparsity::jacobian_pattern;
 use bgc_lang::expr::semantics::{fold, integer_exponent, mode_number};
 use bgc_lang::expr::{BinOp, Expr, Func};
 use bgc_runtime::{ElementKind, SignalSource, StateKind};
@@ -185,6 +188,7 @@ impl<'a> Gen<'a> {
         let prepare = self.prepare_fn();
         let initial = self.initial_fn();
         let energy = self.energy_fn();
+        let (pattern_consts, pattern_fn) = self.pattern_items();
         let n = usize_lit(self.n_states());
         let nk = usize_lit(self.n_k());
         let np = usize_lit(self.s.params.len());
@@ -213,6 +217,7 @@ impl<'a> Gen<'a> {
                 /// Number of outputs.
                 pub const N_OUTPUTS: usize = #ny;
 
+                #pattern_consts
                 #eval
                 #solver
             }
@@ -262,8 +267,53 @@ impl<'a> Gen<'a> {
                     }
                 }
 
+                fn jacobian_times(&self, t: f64, x: &[f64], k: &[f64], v: &[f64], jv: &mut [f64]) {
+                    use ::bgc_runtime::Dual;
+                    const N: usize = #name::N_STATES;
+                    let mut xd = [Dual::default(); N];
+                    let mut dxd = [Dual::default(); N];
+                    // One forward pass seeded with v.
+                    for i in 0..N {
+                        xd[i] = Dual::new(x[i], v[i]);
+                    }
+                    Self::eval::<Dual, false, false>(
+                        Dual::from(t), &xd, k, &mut dxd, &mut [], &mut [], &mut [],
+                    );
+                    for i in 0..N {
+                        jv[i] = dxd[i].d;
+                    }
+                }
+
+                #pattern_fn
                 #energy
             }
         }
+    }
+
+    /// The Jacobian's structural pattern as two associated constants (row starts,
+    /// columns) and the `jacobian_pattern` method that lends them; nothing when the
+    /// pattern is too large to track (the Jacobian is then dense).
+    fn pattern_items(&self) -> (TokenStream, TokenStream) {
+        let Some(p) = jacobian_pattern(self.s, &self.steps) else {
+            return (TokenStream::new(), TokenStream::new());
+        };
+        let starts = p.row_starts.iter().map(|&v| usize_lit(v));
+        let columns = p.columns.iter().map(|&v| usize_lit(v));
+        let consts = quote! {
+            /// Row `i` of the Jacobian's structural pattern holds the columns
+            /// `JACOBIAN_COLUMNS[JACOBIAN_ROW_STARTS[i]..JACOBIAN_ROW_STARTS[i + 1]]`.
+            pub const JACOBIAN_ROW_STARTS: &'static [usize] = &[#(#starts),*];
+            /// The columns of the Jacobian's structural pattern, row after row.
+            pub const JACOBIAN_COLUMNS: &'static [usize] = &[#(#columns),*];
+        };
+        let method = quote! {
+            fn jacobian_pattern(&self) -> Option<::bgc_runtime::sparsity::PatternRef<'_>> {
+                Some(::bgc_runtime::sparsity::PatternRef {
+                    row_starts: Self::JACOBIAN_ROW_STARTS,
+                    columns: Self::JACOBIAN_COLUMNS,
+                })
+            }
+        };
+        (consts, method)
     }
 }

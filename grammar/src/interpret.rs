@@ -4,7 +4,10 @@
 //! Guarantees:
 //! - One generic evaluator over [`Scalar`] computes values (`f64`) and the exact
 //!   Jacobian (`Dual`, one forward pass per state column), so the two cannot disagree
-//!   about the equations.
+//!   about the equations. The same pass seeded with any vector gives `J v`
+//!   ([`Model::jacobian_times`]); the structural pattern
+//!   ([`crate::equations::sparsity`]) lets the runtime take one such pass per group
+//!   of structurally orthogonal columns.
 //! - The semantics are [`crate::expr::semantics`], which generated code, `const`
 //!   folding and the equations' evaluation of defaults share: comparisons and logic
 //!   give 1/0, `if` takes the branch its condition's value selects, `x ^ n` with a
@@ -17,7 +20,9 @@
 //!   no value, only the cost.
 
 use crate::equations::ir::{IrExpr, Leaf, Step, System};
+use crate::equations::sparsity::jacobian_pattern;
 use crate::expr::semantics::{self, fold};
+use bgc_runtime::sparsity::{Pattern, PatternRef};
 use bgc_runtime::{Dual, Model, ModelInfo, Scalar};
 use std::cell::RefCell;
 
@@ -28,6 +33,8 @@ pub struct Interpreter {
     /// Size of the scratch buffer: variables, then room for the largest linear block
     /// (matrix and right-hand side).
     scratch_len: usize,
+    /// The structural pattern of the Jacobian, from the folded steps.
+    pattern: Option<Pattern>,
 }
 
 impl Interpreter {
@@ -62,9 +69,11 @@ impl Interpreter {
             .max()
             .unwrap_or(0);
         let scratch_len = system.vars.len() + largest_block;
+        let pattern = jacobian_pattern(&system, &system.steps);
         Interpreter {
             system,
             scratch_len,
+            pattern,
         }
     }
 
@@ -365,6 +374,26 @@ impl Model for Interpreter {
                 }
             })
         })
+    }
+
+    fn jacobian_times(&self, t: f64, x: &[f64], k: &[f64], v: &[f64], jv: &mut [f64]) {
+        let n = self.system.states.len();
+        T_JAC.with(|cell| {
+            borrow_scratch(cell, n, |xd: &mut [Dual]| {
+                for (i, xi) in xd.iter_mut().enumerate() {
+                    *xi = Dual::new(x[i], v[i]);
+                }
+                self.run(Dual::from(t), xd, k, false, |vars| {
+                    for (out, s) in jv.iter_mut().zip(&self.system.states) {
+                        *out = vars[s.derivative.0].d;
+                    }
+                });
+            })
+        })
+    }
+
+    fn jacobian_pattern(&self) -> Option<PatternRef<'_>> {
+        self.pattern.as_ref().map(Pattern::as_ref)
     }
 
     fn stored_energy(&self, x: &[f64], k: &[f64], energy: &mut [f64]) {

@@ -4,6 +4,7 @@
 //!   hand-written reference models implement, and the metadata that names things.
 //! - [`scalar`]: `f64` and dual numbers, so one equation sequence gives values and
 //!   exact Jacobians.
+//! - [`sparsity`]: Jacobian sparsity patterns, column groups, compressed evaluation.
 //! - [`math`]: the functions the `.bg` language offers (tables, saturation, beam mode
 //!   shapes), generic over [`Scalar`].
 //! - [`beam`]: free-free Euler-Bernoulli beam modes, analytic and finite-element.
@@ -44,6 +45,7 @@ pub mod plot;
 pub mod scalar;
 #[cfg(feature = "solver")]
 pub mod solve;
+pub mod sparsity;
 pub mod suggest;
 #[cfg(feature = "cli")]
 pub mod sweep;

@@ -55,6 +55,26 @@ pub trait Model: Send + Sync {
     /// row-major: `jac[i * n + j] = d dx_i / d x_j`.
     fn jacobian(&self, t: f64, x: &[f64], k: &[f64], jac: &mut [f64]);
 
+    /// The directional derivative `jv = J v` of [`Model::derivatives`] (one
+    /// forward-mode pass seeded with `v`). The default multiplies the dense
+    /// [`Model::jacobian`] (and allocates); models with a
+    /// [`Model::jacobian_pattern`] implement it as one pass.
+    fn jacobian_times(&self, t: f64, x: &[f64], k: &[f64], v: &[f64], jv: &mut [f64]) {
+        let n = x.len();
+        let mut jac = vec![0.0; n * n];
+        self.jacobian(t, x, k, &mut jac);
+        for (i, out) in jv.iter_mut().enumerate().take(n) {
+            *out = (0..n).map(|j| jac[i * n + j] * v[j]).sum();
+        }
+    }
+
+    /// The structural sparsity pattern of [`Model::jacobian`]: every entry that the
+    /// equations can make nonzero, row by row (`crate::sparsity`). `None` (the
+    /// default) when unknown: the Jacobian is then taken as dense.
+    fn jacobian_pattern(&self) -> Option<crate::sparsity::PatternRef<'_>> {
+        None
+    }
+
     /// Energy stored in each state's element (`p^2 / 2I`, `q^2 / 2C`, ...), `NaN` where
     /// the model does not know it in closed form (nonlinear laws, integrators).
     fn stored_energy(&self, x: &[f64], k: &[f64], energy: &mut [f64]);

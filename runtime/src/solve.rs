@@ -7,7 +7,14 @@
 //! `W_b = integral e_b f_b dt`.
 //!
 //! Guarantees:
-//! - The stiff methods get the model's exact Jacobian ([`Model::jacobian`]).
+//! - The stiff methods get the model's exact Jacobian ([`Model::jacobian`]; above
+//!   `eqn::COMPRESSED_ABOVE` states, when the model has a sparsity pattern, the
+//!   compressed one: one forward pass per group of structurally orthogonal columns).
+//!   Their linear solves are dense (nalgebra LU) unless the model is large and sparse
+//!   ([`LinearAlgebra::choose`]: at least [`SPARSE_FROM`] states and at most
+//!   [`SPARSE_MAX_DENSITY`] of the Jacobian structurally nonzero), then sparse (faer's
+//!   sparse LU). The environment variable `BGC_LINEAR_ALGEBRA=dense|sparse` overrides
+//!   the choice.
 //! - The error control is scale-aware: a state's absolute tolerance is `atol` times the
 //!   state's scale (see `tolerance_scales`: at least 1, more for a state that is or
 //!   soon becomes large), so a model in large units integrates as it would in small ones.
@@ -29,14 +36,16 @@ mod eqn;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use diffsol::{
-    NalgebraLU, OdeBuilder, OdeEquations, OdeSolverConfig, OdeSolverMethod, OdeSolverStopReason,
+    FaerSparseLU, NalgebraLU, OdeBuilder, OdeEquations, OdeSolverConfig, OdeSolverMethod,
+    OdeSolverStopReason,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::activity::BondMeasurement;
 use crate::equilibrium::{equilibrium, EquilibriumError, EquilibriumOptions};
 use crate::model::Model;
-use eqn::{values, Counters, ModelEqn, M};
+use crate::sparsity::CompressedJacobian;
+use eqn::{Backend, Counters, DenseBackend, ModelEqn, SparseBackend};
 
 /// The integration method (command-line names `tsit45`, `bdf`, `esdirk`, `tr-bdf2`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -277,6 +286,17 @@ pub fn simulate(
     k: &[f64],
     options: &SolveOptions,
 ) -> Result<Simulation, SolveError> {
+    simulate_with(model, k, options, requested_linear_algebra()?)
+}
+
+/// [`simulate`] with the implicit methods' linear algebra given (`None`: chosen by
+/// [`LinearAlgebra::choose`]); `Sparse` applies only to a model with a pattern.
+pub fn simulate_with(
+    model: &dyn Model,
+    k: &[f64],
+    options: &SolveOptions,
+    requested: Option<LinearAlgebra>,
+) -> Result<Simulation, SolveError> {
     let (from, to) = check_options(options)?;
     let info = model.info();
     let n = info.states.len();
@@ -311,12 +331,25 @@ pub fn simulate(
         return Ok(run.finish(Counters::default(), None));
     }
 
-    let scales = tolerance_scales(model, k, options, &x0, &dx0);
+    let mut compressed = if n > eqn::COMPRESSED_ABOVE || requested == Some(LinearAlgebra::Sparse) {
+        CompressedJacobian::for_model(model)
+    } else {
+        None
+    };
+    let scales = tolerance_scales(model, k, options, &x0, &dx0, compressed.as_mut());
     run.state_atol = scales.iter().map(|s| options.atol * s).collect();
-    let eqn = ModelEqn::new(model, k, x0, options.method == Method::Tsit45);
+    let algebra = LinearAlgebra::choose(options.method, n, compressed.as_ref(), requested);
+    let explicit = options.method == Method::Tsit45;
     let mut counters = Counters::default();
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        integrate(&mut run, eqn, &scales, &mut counters)
+    let result = catch_unwind(AssertUnwindSafe(|| match algebra {
+        LinearAlgebra::Dense => {
+            let eqn = ModelEqn::<DenseBackend>::new(model, k, x0, explicit, compressed);
+            integrate_dense(&mut run, eqn, &scales, &mut counters)
+        }
+        LinearAlgebra::Sparse => {
+            let eqn = ModelEqn::<SparseBackend>::new(model, k, x0, explicit, compressed);
+            integrate_sparse(&mut run, eqn, &scales, &mut counters)
+        }
     }));
     let solver_steps = match result {
         Ok(steps) => steps,
@@ -334,6 +367,68 @@ pub fn simulate(
         }
     };
     Ok(run.finish(counters, solver_steps))
+}
+
+/// The smallest model (in states) whose implicit solves go sparse by default: below
+/// it a dense LU is faster (see BENCHMARKS.md, the crossover).
+pub const SPARSE_FROM: usize = 400;
+
+/// The largest structurally nonzero fraction of the Jacobian for which sparse solves
+/// are chosen by default.
+pub const SPARSE_MAX_DENSITY: f64 = 0.1;
+
+/// The linear algebra of the implicit methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinearAlgebra {
+    /// nalgebra's dense matrices and LU.
+    Dense,
+    /// faer's sparse matrices (the model's pattern) and sparse LU.
+    Sparse,
+}
+
+impl LinearAlgebra {
+    /// Sparse for an implicit method on a model with a pattern when asked, or, by
+    /// default, from [`SPARSE_FROM`] states at most [`SPARSE_MAX_DENSITY`] full;
+    /// dense otherwise (always for the explicit method, which solves nothing).
+    pub fn choose(
+        method: Method,
+        n: usize,
+        compressed: Option<&CompressedJacobian>,
+        requested: Option<LinearAlgebra>,
+    ) -> LinearAlgebra {
+        let Some(c) = compressed else {
+            return LinearAlgebra::Dense;
+        };
+        if method == Method::Tsit45 {
+            return LinearAlgebra::Dense;
+        }
+        match requested {
+            Some(r) => r,
+            None => {
+                let density = c.pattern.columns.len() as f64 / (n as f64 * n as f64);
+                if n >= SPARSE_FROM && density <= SPARSE_MAX_DENSITY {
+                    LinearAlgebra::Sparse
+                } else {
+                    LinearAlgebra::Dense
+                }
+            }
+        }
+    }
+}
+
+/// `BGC_LINEAR_ALGEBRA`, when set: `dense` or `sparse`.
+fn requested_linear_algebra() -> Result<Option<LinearAlgebra>, SolveError> {
+    match std::env::var("BGC_LINEAR_ALGEBRA") {
+        Err(_) => Ok(None),
+        Ok(v) => match v.as_str() {
+            "dense" => Ok(Some(LinearAlgebra::Dense)),
+            "sparse" => Ok(Some(LinearAlgebra::Sparse)),
+            "" | "auto" => Ok(None),
+            other => Err(SolveError::InvalidOptions(format!(
+                "BGC_LINEAR_ALGEBRA is `{other}`; it takes `dense`, `sparse` or `auto`"
+            ))),
+        },
+    }
 }
 
 /// Which number went non-finite: `(state, in_state, value)`.
@@ -546,9 +641,9 @@ impl<'a> Run<'a> {
     }
 
     /// The samples of the step that ended at `t`.
-    fn emit<'s, E, S>(&mut self, solver: &S, t: f64, x: &[f64]) -> Result<(), String>
+    fn emit<'s, B: Backend, E, S>(&mut self, solver: &S, t: f64, x: &[f64]) -> Result<(), String>
     where
-        E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
+        E: OdeEquations<T = f64, V = B::V, M = B::M> + 's,
         S: OdeSolverMethod<'s, E>,
     {
         match self.o.output {
@@ -562,7 +657,7 @@ impl<'a> Run<'a> {
                         let v = solver
                             .interpolate(tg)
                             .map_err(|e| format!("interpolation at t = {tg} failed: {e}"))?;
-                        values(&v).to_vec()
+                        B::slice(&v).to_vec()
                     };
                     self.push(tg, xg);
                     self.next_grid += 1;
@@ -638,6 +733,7 @@ fn tolerance_scales(
     o: &SolveOptions,
     x0: &[f64],
     dx0: &[f64],
+    compressed: Option<&mut CompressedJacobian>,
 ) -> Vec<f64> {
     let h = match o.output {
         Output::Grid(dt) => dt,
@@ -648,13 +744,35 @@ fn tolerance_scales(
     // The second-order term `J f h^2 / 2` reaches the states that start at rest and
     // are driven through others (a capacitor charged through an inductor).
     let n = x0.len();
-    let mut jac = vec![0.0; n * n];
-    model.jacobian(0.0, x0, k, &mut jac);
+    // Row i of J(0) as (column, value) pairs: the pattern's entries of a compressed
+    // Jacobian (the others are zero), else every entry of the dense one.
+    let (jac, compressed) = match compressed {
+        Some(c) => {
+            c.evaluate(model, 0.0, x0, k);
+            (Vec::new(), Some(&*c))
+        }
+        None => {
+            let mut jac = vec![0.0; n * n];
+            model.jacobian(0.0, x0, k, &mut jac);
+            (jac, None)
+        }
+    };
+    let row = |i: usize| -> Vec<(usize, f64)> {
+        match compressed {
+            Some(c) => {
+                let p = c.pattern.as_ref();
+                (p.row_starts[i]..p.row_starts[i + 1])
+                    .map(|idx| (p.columns[idx], c.values[idx]))
+                    .collect()
+            }
+            None => (0..n).map(|j| (j, jac[i * n + j])).collect(),
+        }
+    };
     // Extrapolate no further than the model's fastest time scale, 1 / ||J||_inf: a fast
     // mode decays (or turns) within it, and a stiff model would otherwise be given the
     // scale of a transient that never happens.
     let rate: f64 = (0..n)
-        .map(|i| (0..n).map(|j| jac[i * n + j].abs()).sum::<f64>())
+        .map(|i| row(i).iter().map(|(_, a)| a.abs()).sum::<f64>())
         .fold(0.0, f64::max);
     let h = if rate.is_finite() && rate > 0.0 {
         h.min(1.0 / rate)
@@ -663,7 +781,7 @@ fn tolerance_scales(
     };
     (0..n)
         .map(|i| {
-            let second: f64 = (0..n).map(|j| jac[i * n + j] * dx0[j]).sum();
+            let second: f64 = row(i).iter().map(|&(j, a)| a * dx0[j]).sum();
             scale(
                 x0[i]
                     .abs()
@@ -674,60 +792,70 @@ fn tolerance_scales(
         .collect()
 }
 
-fn integrate(
-    run: &mut Run,
-    eqn: ModelEqn,
-    state_scale: &[f64],
-    counters: &mut Counters,
-) -> Option<(usize, usize)> {
-    let o = run.o;
-    let nb = run.model.info().bonds.len();
-    let mut builder = OdeBuilder::<M>::new()
-        .t0(0.0)
-        .rtol(o.rtol)
-        .atol(state_scale.iter().map(|s| o.atol * s).collect::<Vec<_>>());
-    if nb > 0 {
-        builder = builder
-            .integrate_out(true)
-            .out_rtol(o.rtol)
-            .out_atol(vec![o.atol; 2 * nb]);
-    }
-    let mut problem = match builder.build_from_eqn(eqn) {
-        Ok(p) => p,
-        Err(e) => {
-            run.fail(format!("the solver could not be set up: {e}"), None);
-            return None;
+/// Drives a freshly made solver, or records why it could not be made.
+macro_rules! start {
+    ($run:expr, $eqn:expr, $B:ty, $make:expr) => {
+        match $make {
+            Ok(solver) => Some(drive::<$B, _, _>($run, $eqn, solver)),
+            Err(e) => {
+                $run.fail(
+                    format!("the solver could not start: {e}"),
+                    $run.fastest_state(),
+                );
+                None
+            }
         }
     };
-    // Our own step budget is checked first, with a clearer message; diffsol's must not
-    // end the run before it.
-    problem.ode_options.max_number_timesteps = o.max_steps.saturating_add(16);
-    problem.ode_options.min_timestep = min_step_at(0.0);
-    let problem = &problem;
-    let eqn = &problem.eqn;
-    macro_rules! go {
-        ($make:expr) => {
-            match $make {
-                Ok(solver) => Some(drive(run, eqn, solver)),
-                Err(e) => {
-                    run.fail(
-                        format!("the solver could not start: {e}"),
-                        run.fastest_state(),
-                    );
-                    None
-                }
-            }
-        };
-    }
-    let steps = match o.method {
-        Method::Tsit45 => go!(problem.tsit45()),
-        Method::Bdf => go!(problem.bdf::<NalgebraLU<f64>>()),
-        Method::Esdirk34 => go!(problem.esdirk34::<NalgebraLU<f64>>()),
-        Method::TrBdf2 => go!(problem.tr_bdf2::<NalgebraLU<f64>>()),
-    };
-    *counters = eqn.counters.get();
-    steps
 }
+
+/// `integrate_dense` and `integrate_sparse`: one per linear-algebra backend (diffsol's
+/// method constructors want concrete types).
+macro_rules! integrate_with {
+    ($name:ident, $B:ty, $LS:ty) => {
+        fn $name(
+            run: &mut Run,
+            eqn: ModelEqn<$B>,
+            state_scale: &[f64],
+            counters: &mut Counters,
+        ) -> Option<(usize, usize)> {
+            let o = run.o;
+            let nb = run.model.info().bonds.len();
+            let mut builder = OdeBuilder::<<$B as Backend>::M>::new()
+                .t0(0.0)
+                .rtol(o.rtol)
+                .atol(state_scale.iter().map(|s| o.atol * s).collect::<Vec<_>>());
+            if nb > 0 {
+                builder = builder
+                    .integrate_out(true)
+                    .out_rtol(o.rtol)
+                    .out_atol(vec![o.atol; 2 * nb]);
+            }
+            let mut problem = match builder.build_from_eqn(eqn) {
+                Ok(p) => p,
+                Err(e) => {
+                    run.fail(format!("the solver could not be set up: {e}"), None);
+                    return None;
+                }
+            };
+            // Our own step budget is checked first, with a clearer message; diffsol's must not
+            // end the run before it.
+            problem.ode_options.max_number_timesteps = o.max_steps.saturating_add(16);
+            problem.ode_options.min_timestep = min_step_at(0.0);
+            let problem = &problem;
+            let eqn = &problem.eqn;
+            let steps = match o.method {
+                Method::Tsit45 => start!(run, eqn, $B, problem.tsit45()),
+                Method::Bdf => start!(run, eqn, $B, problem.bdf::<$LS>()),
+                Method::Esdirk34 => start!(run, eqn, $B, problem.esdirk34::<$LS>()),
+                Method::TrBdf2 => start!(run, eqn, $B, problem.tr_bdf2::<$LS>()),
+            };
+            *counters = eqn.counters.get();
+            steps
+        }
+    };
+}
+integrate_with!(integrate_dense, DenseBackend, NalgebraLU<f64>);
+integrate_with!(integrate_sparse, SparseBackend, FaerSparseLU<f64>);
 
 /// The shortest step the solver may take at time `t`: a few units of rounding of `t`,
 /// and at the start a step far below any time scale of a physical model.
@@ -735,9 +863,9 @@ fn min_step_at(t: f64) -> f64 {
     (16.0 * f64::EPSILON * t.abs()).max(1e-200)
 }
 
-fn drive<'s, E, S>(run: &mut Run, eqn: &ModelEqn, mut solver: S) -> (usize, usize)
+fn drive<'s, B: Backend, E, S>(run: &mut Run, eqn: &ModelEqn<B>, mut solver: S) -> (usize, usize)
 where
-    E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
+    E: OdeEquations<T = f64, V = B::V, M = B::M> + 's,
     S: OdeSolverMethod<'s, E>,
 {
     let stats = |s: &S| {
@@ -795,14 +923,14 @@ where
         run.steps += 1;
         let state = solver.state();
         let t = state.t;
-        let x = values(state.y).to_vec();
+        let x = B::slice(state.y).to_vec();
         let g = if !run.model.info().bonds.is_empty() {
-            values(state.g).to_vec()
+            B::slice(state.g).to_vec()
         } else {
             vec![]
         };
         // The solver's own derivative at the new point: no extra model evaluation.
-        if let Some((i, in_state, value)) = first_nonfinite(&x, values(state.dy)) {
+        if let Some((i, in_state, value)) = first_nonfinite(&x, B::slice(state.dy)) {
             let message = if in_state {
                 format!(
                     "the value of `{}` became {value} in the step to t = {t}",
@@ -840,7 +968,7 @@ where
             run.fail(message, culprit);
             break;
         }
-        if let Err(message) = run.emit(&solver, t, &x) {
+        if let Err(message) = run.emit::<B, E, S>(&solver, t, &x) {
             run.fail(message, None);
             break;
         }

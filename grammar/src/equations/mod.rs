@@ -31,6 +31,7 @@ mod display;
 pub mod ir;
 pub mod linear;
 pub mod samples;
+pub mod sparsity;
 mod valid;
 
 pub use build::eval_fixed;
