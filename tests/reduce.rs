@@ -540,3 +540,144 @@ fn a_region_refuses_other_models_unknown_columns_and_empty_regions() {
         "{err}"
     );
 }
+
+/// The rows of `DIR/points.csv` as column -> cell maps.
+fn sweep_rows(dir: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut reader = csv::Reader::from_path(dir.join("points.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    reader
+        .records()
+        .map(|r| {
+            header
+                .iter()
+                .cloned()
+                .zip(r.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+/// Truck, region: a 2 x 2 sweep of the road (A in {0.04, 0.06}, lambda in {16, 20}) at
+/// m_L = 650 around the inactive point, reduced over it, then checked against
+/// the full model at two points inside the region that were not swept, (0.05, 18) and
+/// (0.045, 19), by the compare machinery (a paired sweep: the full model and a
+/// reference at every point, residual sums of v_x, pitch and payload_acc).
+///
+/// The bound: at each of those points, the reduced model's residual sum is at most 4
+/// times the hand-built rigid variant's (`--const n_flex=0`), the model the thesis
+/// accepts where the flexible group is inactive. The reduction removes the flexible
+/// modes as the rigid variant does, and also bonds inactive at both ends over the
+/// whole region: the suspension arms (the longitudinal tyre force's lever on pitch)
+/// and the tyres' tangential force along the axle's vertical (`rot_yt`). Their RA is
+/// below 0.01, but the arms' small steady torque shifts the pitch and with it the tyre
+/// loads and the rolling resistance, and the residual sums integrate that drift over
+/// the 60 s window, so they add residual of the modes' order: that is why the bound is
+/// a factor and not 1. 4 is the largest ratio of the single-point reduction at
+/// (0.05, 18) (v_x 3.9, pitch 2.5, payload_acc 1.4; keeping the arms and the `rot_yt`
+/// couplings with `--keep` brings v_x and pitch to the rigid variant's, see
+/// `src/cmd/reduce.rs`). A reduction that dropped an active part (a
+/// suspension, a mass) would be off by far more. The points are inside the region in
+/// its own sense too: their flexible max RA, measured by the paired sweep, is below
+/// the threshold.
+#[test]
+fn truck_reduced_over_a_region_holds_at_points_inside_it_not_swept() {
+    let truck = root().join("models/truck.bg");
+    let dir = sweep(
+        &truck,
+        "truck_region",
+        &[
+            "--set",
+            "m_L=650",
+            "--grid",
+            "A=0.04,0.06",
+            "--grid",
+            "lambda=16,20",
+        ],
+    );
+    let reduced = tmp("truck_region.bg");
+    reduce(
+        &truck,
+        &reduced,
+        &["--over", dir.to_str().unwrap(), "--no-validate"],
+    );
+    let text = std::fs::read_to_string(&reduced).unwrap();
+    assert!(
+        text.contains("// Valid over a region: 4 points of sweep")
+            && text.contains("A in [0.04, 0.06], lambda in [16, 20], m_L = 650"),
+        "{text}"
+    );
+    assert!(text.contains("// group `flexible` dropped"), "{text}");
+    assert!(!text.contains("frame__mode_mass_1"), "{text}");
+
+    let interior = tmp("truck_interior.csv");
+    std::fs::write(&interior, "A,lambda\n0.05,18\n0.045,19\n").unwrap();
+    let metrics = [
+        "--set",
+        "m_L=650",
+        "--points",
+        interior.to_str().unwrap(),
+        "--metric",
+        "rs:v_x",
+        "--metric",
+        "rs:pitch",
+        "--metric",
+        "rs:payload_acc",
+    ];
+    let mut with_reduced = metrics.to_vec();
+    with_reduced.extend(["--reference", reduced.to_str().unwrap()]);
+    let against_reduced = sweep_rows(&sweep(&truck, "truck_vs_reduced", &with_reduced));
+    let mut with_rigid = metrics.to_vec();
+    with_rigid.extend(["--reference-const", "n_flex=0"]);
+    let against_rigid = sweep_rows(&sweep(&truck, "truck_vs_rigid", &with_rigid));
+    assert_eq!(against_reduced.len(), 2);
+    for (r, rigid) in against_reduced.iter().zip(&against_rigid) {
+        let at = format!("A = {}, lambda = {}", r["A"], r["lambda"]);
+        assert_eq!(r["status"], "ok", "{at}: {r:?}");
+        let max_ra: f64 = r["flexible.max_ra"].parse().unwrap();
+        assert!(
+            max_ra < 0.05,
+            "{at}: flexible max RA {max_ra}: not inside the region"
+        );
+        for output in ["v_x", "pitch", "payload_acc"] {
+            let column = format!("rs:{output}");
+            let rs: f64 = r[&column].parse().unwrap();
+            let rs_rigid: f64 = rigid[&column].parse().unwrap();
+            assert!(
+                rs > 0.0 && rs <= 4.0 * rs_rigid,
+                "{at}: {output}: reduced RS {rs:.4e} > 4 x rigid RS {rs_rigid:.4e}"
+            );
+        }
+    }
+}
+
+/// `--keep BOND` keeps a conditioned bond (the second oscillator stays, driven through
+/// the kept coupling); a bond the model does not have is a usage error with a
+/// suggestion.
+#[test]
+fn keep_holds_a_conditioned_bond_and_refuses_unknown_ones() {
+    let input = root().join("tests/reduce/two_oscillators.bg");
+    let out = tmp("kept_coupling.bg");
+    reduce(&input, &out, &["--no-validate", "--keep", "v1->link"]);
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("// kept v1->link although inactive (RA 0.0050 at v1, RA 1.0000 at link): asked for with --keep"),
+        "{text}"
+    );
+    assert!(text.contains("I mass2 = m2;"), "{text}");
+    assert!(!text.contains("MSf"), "{text}");
+
+    let o = bgc(&[
+        "reduce",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--keep",
+        "v1->lnk",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--keep v1->lnk: no bond of that name; did you mean `v1->link`?"),
+        "{err}"
+    );
+}

@@ -24,9 +24,34 @@
 //! memory) and written only if that succeeds, else its diagnostics are shown against
 //! that text and nothing is written.
 //!
+//! Kept, although inactive: chains whose conditioning would leave a storage element
+//! in derivative causality (the neighbourhood of each such element, widened until the
+//! model compiles), chains not conditioned the same way at every point of a region,
+//! and chains holding a bond named by `--keep BOND`; each is listed in the header with
+//! its reason.
+//!
 //! Validation (skipped with `--no-validate`): both models are run on the same inputs
 //! by `bgc compare` (residual sums of every common output), and the state counts and
-//! the run times of one interpreted run of each are printed.
+//! the run times of one interpreted run of each are printed; over a region, at its
+//! worst point.
+//!
+//! What the truck shows (`tests/reduce.rs`): at the inactive point (A = 0.05,
+//! lambda = 18, m_L = 650) the reduction removes both flexible modes (22 -> 18
+//! states) and also bonds inactive at both ends that the rigid variant keeps: the
+//! suspension arms (the longitudinal tyre force's lever on pitch, RA < 0.01), the
+//! tyres' `rot_yt` couplings and the payload mount's damper. Its residual sums are
+//! 3.9 (v_x), 2.5 (pitch) and 1.4 (payload_acc) times the rigid variant's. Most of
+//! the excess is the arms': their small steady torque shifts the pitch, hence the tyre
+//! loads and the rolling resistance, and the residual sums integrate that drift over
+//! the window (activity measures power, not this accumulation). Keeping them
+//! (`--keep 'front.hub->front.arm' --keep 'rear.hub->rear.arm'`) gives 1.6, 1.7 and
+//! 1.2; keeping the `rot_yt` couplings as well (`--keep 'front.tyre.t->front.rot_yt'
+//! --keep 'rear.tyre.t->rear.rot_yt'`) gives 1.01, 1.00 and 1.2, the rigid variant's
+//! v_x and pitch; what is left of payload_acc's is the payload mount damper's (RA
+//! 0.026). These couplings carry a large effort at a small flow (a torque at the
+//! pitch rate), which power, and so activity, does not weigh. The default rule is not
+//! changed for it: the activity analysis does not single those bonds out (their RA is
+//! among the smallest), so a rule that kept them would be fitted to this model.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -54,6 +79,10 @@ pub struct Args {
     /// Do not run the full and the reduced model against each other.
     #[arg(long)]
     pub no_validate: bool,
+    /// Keep the conditioned bond (or chain of bonds) this bond is part of, although it
+    /// is inactive, e.g. `--keep 'front.hub->front.arm'` (repeatable).
+    #[arg(long = "keep", value_name = "BOND")]
+    pub keep: Vec<String>,
     /// Reduce over a region of this sweep folder (`bgc sweep FILE ... -o DIR`): a bond
     /// is conditioned only if it is at every point of the region; the run options are
     /// the sweep's.
@@ -324,7 +353,11 @@ fn analysis_over_region(
     let mut options = options;
     options.sim.set = worst.set.clone();
     // The speed-up compares one run of each model, alone, at the worst point.
-    let (_, full_time) = analyze_at(full, &options).map_err(|e| (e, 1))?;
+    let full_time = if args.no_validate {
+        Duration::ZERO
+    } else {
+        analyze_at(full, &options).map_err(|e| (e, 1))?.1
+    };
     let condition = args
         .region_condition
         .as_deref()
@@ -345,8 +378,9 @@ fn analysis_over_region(
         } else {
             format!(
                 "A bond is conditioned only if it is, the same way, at every one of these points \
-                 ({} such); each RA below is its largest over them. Defaults are the worst \
-                 point's (sweep point {}), where the removed bonds come closest to the threshold.",
+                 ({} such); each RA on a `conditioned` line is its largest over them (the line \
+                 under it is the worst point's). Defaults are the worst point's (sweep point \
+                 {}), where the removed bonds come closest to the threshold.",
                 combined.common, worst.index
             )
         },
@@ -421,6 +455,33 @@ pub fn run(args: Args) -> ExitCode {
         .filter(|i| !i.removed_by_split)
         .map(|i| i.element.clone())
         .collect();
+    let mut asked: BTreeSet<usize> = BTreeSet::new();
+    let mut unknown = Vec::new();
+    for bond in &args.keep {
+        if !graph.bonds.iter().any(|b| b.name == *bond) {
+            let names = graph.bonds.iter().map(|b| b.name.as_str());
+            let hint = bgc_runtime::suggest::did_you_mean(bond, names)
+                .map(|h| format!("; {h}"))
+                .unwrap_or_default();
+            unknown.push(format!("--keep {bond}: no bond of that name{hint}"));
+            continue;
+        }
+        let before = asked.len();
+        asked.extend(
+            report
+                .conditioned
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.bonds.contains(bond))
+                .map(|(i, _)| i),
+        );
+        if asked.len() == before {
+            eprintln!("warning: --keep {bond}: the bond is not conditioned, so it stays anyway");
+        }
+    }
+    if !unknown.is_empty() {
+        return fail(&unknown.join("\n"), 2);
+    }
     let mut radius = 0;
     let (applied, reduced_system) = loop {
         let mut keep: BTreeMap<usize, &str> = BTreeMap::new();
@@ -429,6 +490,9 @@ pub fn run(args: Args) -> ExitCode {
                 i,
                 "conditioning it would leave a storage element in derivative causality",
             );
+        }
+        for &i in &asked {
+            keep.entry(i).or_insert("asked for with --keep");
         }
         for &i in &analysis.region_keep {
             keep.entry(i)

@@ -129,7 +129,12 @@ fn constant_name(b: &Builder, e: &IrExpr, hint: &str) -> Option<String> {
         // Every parameter keeps at least its own last segment.
         owner.truncate(common.min(p.len() - 1));
     }
-    let short = |name: &str| name.split('.').skip(owner.len()).collect::<Vec<_>>().join("_");
+    let short = |name: &str| {
+        name.split('.')
+            .skip(owner.len())
+            .collect::<Vec<_>>()
+            .join("_")
+    };
     let fits = |words: Vec<String>| {
         let name = sanitize(&words.join("_"));
         (name.len() <= MAX_WORDS_LEN).then_some(name)
@@ -266,7 +271,8 @@ mod tests {
 
     fn constant_names(text: &str) -> Vec<(String, String)> {
         let fe = front_end_text(Path::new("m.bg"), text.to_string(), &[], Until::System);
-        let system = fe.system.unwrap_or_else(|| panic!("{}", fe.rendered()));
+        let rendered = fe.rendered();
+        let system = fe.system.unwrap_or_else(|| panic!("{rendered}"));
         system
             .constants
             .iter()
