@@ -5,7 +5,7 @@
 //! parentheses (`front.tyre.c4 / front.tyre.P` is `c_front_tyre_c4_per_P`: the
 //! parameters' common owner first, then their own names; `2 * pi / len` is
 //! `c_2_pi_per_len`, `-M_F * g` `c_neg_M_F_g`); otherwise after the variable it was
-//! hoisted from and the parameters it reads (`c_ab_to_b_R1_R3_R5`); a name of more than
+//! hoisted from and the parameters it reads (`c_ab_to_b_R3_R5_R1`); a name of more than
 //! 40 characters falls back to the variable's alone (`c_gravity_x`). Names are made
 //! unique against every constant, variable and parameter (`intern_constant`).
 
