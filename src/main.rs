@@ -71,7 +71,7 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Write the proper model of one operating point as a new .bg file.
     #[command(
-        after_help = "Example:\n  bgc reduce models/beam.bg --set m_L=100 --set omega=6 -o beam_reduced.bg"
+        after_help = "Examples:\n  bgc reduce models/beam.bg --set m_L=100 --set omega=6 -o beam_reduced.bg\n  bgc reduce models/truck.bg --over truck_sweep --where 'flexible.max_ra < 0.03' -o truck_region.bg"
     )]
     Reduce(cmd::reduce::Args),
     /// The static equilibrium (or, with --steady, a steady motion) of a model: states,
