@@ -5,7 +5,7 @@
 //! parentheses (`front.tyre.c4 / front.tyre.P` is `c_front_tyre_c4_per_P`: the
 //! parameters' common owner first, then their own names; `2 * pi / len` is
 //! `c_2_pi_per_len`, `-M_F * g` `c_neg_M_F_g`); otherwise after the variable it was
-//! hoisted from and the parameters it reads (`c_ab_to_b_R1_R3_R5`); a name of more than
+//! hoisted from and the parameters it reads (`c_ab_to_b_R3_R5_R1`); a name of more than
 //! 40 characters falls back to the variable's alone (`c_gravity_x`). Names are made
 //! unique against every constant, variable and parameter (`intern_constant`).
 
@@ -129,7 +129,12 @@ fn constant_name(b: &Builder, e: &IrExpr, hint: &str) -> Option<String> {
         // Every parameter keeps at least its own last segment.
         owner.truncate(common.min(p.len() - 1));
     }
-    let short = |name: &str| name.split('.').skip(owner.len()).collect::<Vec<_>>().join("_");
+    let short = |name: &str| {
+        name.split('.')
+            .skip(owner.len())
+            .collect::<Vec<_>>()
+            .join("_")
+    };
     let fits = |words: Vec<String>| {
         let name = sanitize(&words.join("_"));
         (name.len() <= MAX_WORDS_LEN).then_some(name)
@@ -266,7 +271,8 @@ mod tests {
 
     fn constant_names(text: &str) -> Vec<(String, String)> {
         let fe = front_end_text(Path::new("m.bg"), text.to_string(), &[], Until::System);
-        let system = fe.system.unwrap_or_else(|| panic!("{}", fe.rendered()));
+        let rendered = fe.rendered();
+        let system = fe.system.unwrap_or_else(|| panic!("{rendered}"));
         system
             .constants
             .iter()
