@@ -372,4 +372,22 @@ fn usage_and_export_errors() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     let out = bgc(&["fmu", "models/msd.bg", "--kind", "xx", "-o", "x.fmu"]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    // A model without states has nothing for fmi2DoStep to integrate: refused by name
+    // before anything is built, and no file written.
+    let dir = scratch();
+    let model = dir.join("still.bg");
+    std::fs::write(
+        &model,
+        "model still {\n    Se s = 1;\n    R d = 2;\n    s -> d;\n    output e = d.e;\n}\n",
+    )
+    .unwrap();
+    let fmu = dir.join("still.fmu");
+    let out = bgc(&["fmu", model.to_str().unwrap(), "-o", fmu.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("has no states") && stderr.contains("--kind me"),
+        "{stderr}"
+    );
+    assert!(!fmu.exists());
 }

@@ -24,6 +24,9 @@
 //! - Instances share nothing: two in one process give independent results.
 //! - `fmi2GetDirectionalDerivative` of a derivative with respect to states is the
 //!   exact Jacobian ([`Model::jacobian`], dual numbers) times the seed.
+//!   Only the model's own derivatives and states take part: the rows of the activity
+//!   states (`|e f|` is not differentiable everywhere) and of the outputs are refused
+//!   with `fmi2Error` and a message.
 //! - Co-Simulation: `fmi2DoStep` integrates over the communication step with
 //!   [`crate::solve::simulate`] (BDF, exact Jacobian, relative tolerance from
 //!   `fmi2SetupExperiment`, default 1e-6; absolute tolerance 1e-3 of it, bgc's default
@@ -111,7 +114,10 @@ pub enum Variable {
 
 impl Layout {
     pub fn of(model: &dyn Model, activity: bool) -> Layout {
-        let info = model.info();
+        Layout::of_info(model.info(), activity)
+    }
+    /// The layout from the metadata alone (what `modelDescription.xml` is written from).
+    pub fn of_info(info: &crate::ModelInfo, activity: bool) -> Layout {
         Layout {
             parameters: info.parameters.len(),
             model_states: info.states.len(),

@@ -95,7 +95,7 @@ fn export(system: &System, args: &Args) -> Result<(), String> {
         );
     }
     let file = &args.file;
-    let layout = fmi_layout(&system.info, args.activity);
+    let layout = Layout::of_info(&system.info, args.activity);
     let variables = variables(system, &layout);
     check_expressible(system, &variables, args.kind, file)?;
     let code = bgc_codegen::generate(system);
@@ -111,17 +111,6 @@ fn export(system: &System, args: &Args) -> Result<(), String> {
     let binary = std::fs::read(&library)
         .map_err(|e| format!("error: cannot read `{}`: {e}", library.display()))?;
     write_archive(&args.output, &xml, &identifier, &binary)
-}
-
-/// The FMU's variable numbering: the runtime's, from the metadata alone.
-fn fmi_layout(info: &bgc_runtime::ModelInfo, activity: bool) -> Layout {
-    Layout {
-        parameters: info.parameters.len(),
-        model_states: info.states.len(),
-        bonds: info.bonds.len(),
-        activity,
-        outputs: info.outputs.len(),
-    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -154,7 +143,6 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
     let deps = structural_dependencies(system);
     let var_deps = |v: usize| deps.get(&v).cloned().unwrap_or_default();
     let n = layout.model_states;
-    let nb = layout.bonds;
     let mut state_names: Vec<(String, Option<String>)> = info
         .states
         .iter()
@@ -249,7 +237,6 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
         });
     }
     debug_assert_eq!(out.len(), layout.count());
-    let _ = nb;
     out
 }
 
