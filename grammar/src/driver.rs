@@ -102,12 +102,10 @@ fn later_stages(
         (Some(g), Some(dims), Until::System) => {
             let (system, more) = derive(g);
             diagnostics.extend(more);
-            system
-                .filter(|_| !has_errors(&diagnostics))
-                .map(|mut s| {
-                    crate::units::annotate(&mut s.info, g, dims);
-                    s
-                })
+            system.filter(|_| !has_errors(&diagnostics)).map(|mut s| {
+                crate::units::annotate(&mut s.info, g, dims);
+                s
+            })
         }
         _ => None,
     };

@@ -63,6 +63,7 @@ use bgc_lang::elaborate::{BondId, ElementId};
 use bgc_lang::interpret::Interpreter;
 use bgc_lang::reduce::{apply, emit, Edit, NewSource};
 use bgc_runtime::activity::{analyze, ActivityReport, AnalysisOptions, Replacement, Role};
+use bgc_runtime::cli::compare::{compare_and_report, variant_label, CompareArgs};
 use bgc_runtime::cli::{parse_overrides, solve_options, with_model_defaults, ActivityArgs};
 
 mod region;
@@ -562,6 +563,7 @@ pub fn run(args: Args) -> ExitCode {
     }
     validate(
         &args,
+        &full,
         &analysis.options,
         &out_path,
         &reduced,
@@ -574,6 +576,7 @@ pub fn run(args: Args) -> ExitCode {
 /// `bgc compare`'s residual sums of every common output.
 fn validate(
     args: &Args,
+    full: &Interpreter,
     options: &ActivityArgs,
     out_path: &Path,
     reduced: &Interpreter,
@@ -593,28 +596,27 @@ fn validate(
         reduced_time.as_secs_f64(),
         full_time.as_secs_f64() / reduced_time.as_secs_f64().max(1e-9)
     );
-    // The reduced model has the `--set` values as defaults; only top-level names are
-    // the same in both files, so the comparison passes them to both.
+    // The reduced model holds the `--set` values as its defaults, under escaped
+    // names (`front.k` is `front__k` there): the full model gets them as overrides,
+    // the reduced one runs on its defaults, so both run at the point reduced at.
     let sim = &options.sim;
-    super::compare::run(super::compare::Args {
-        file_a: args.file.clone(),
-        file_b: out_path.to_path_buf(),
-        interpret: true,
-        const_a: args.consts.clone(),
-        const_b: vec![],
-        compare: bgc_runtime::cli::compare::CompareArgs {
-            set: sim
-                .set
-                .iter()
-                .filter(|s| !s.split('=').next().unwrap_or("").contains(['.', '[']))
-                .cloned()
-                .collect(),
-            outputs: vec![],
-            json: false,
-            csv: None,
-            label_a: None,
-            label_b: None,
-            solver: sim.solver.clone(),
-        },
-    })
+    let oa = match parse_overrides(full.info(), &sim.set) {
+        Ok(o) => o,
+        Err(e) => return fail(&e, 2),
+    };
+    let ob = vec![None; reduced.info().parameters.len()];
+    let outputs = match bgc_runtime::compare::match_outputs(full.info(), reduced.info(), &[]) {
+        Ok(o) => o,
+        Err(e) => return fail(&e, 2),
+    };
+    let compare = CompareArgs {
+        set: vec![],
+        outputs: vec![],
+        json: false,
+        csv: None,
+        label_a: Some(variant_label(&args.file, &args.consts)),
+        label_b: Some(variant_label(out_path, &[])),
+        solver: sim.solver.clone(),
+    };
+    compare_and_report(full, &oa, reduced, &ob, &outputs, &compare)
 }

@@ -162,7 +162,22 @@ pub fn run_compare(a: &dyn Model, b: &dyn Model, args: &CompareArgs) -> ExitCode
         Ok(c) => c,
         Err(e) => return usage(&e),
     };
-    let cmp = match run_pair(a, &oa, b, &ob, &outputs, &args.solver) {
+    compare_and_report(a, &oa, b, &ob, &outputs, args)
+}
+
+/// The comparison at the overrides `oa` / `ob`, written as `args` ask (the table or
+/// JSON, the CSV). For a caller whose two models name one parameter differently, so
+/// that one `--set` cannot serve both: a reduced model holds the full model's `--set`
+/// values as its defaults, under escaped names.
+pub fn compare_and_report(
+    a: &dyn Model,
+    oa: &[Option<f64>],
+    b: &dyn Model,
+    ob: &[Option<f64>],
+    outputs: &[(String, usize, usize)],
+    args: &CompareArgs,
+) -> ExitCode {
+    let cmp = match run_pair(a, oa, b, ob, outputs, &args.solver) {
         Ok(c) => c,
         Err(SolveError::InvalidOptions(m)) => return usage(&m),
         Err(e) => {
