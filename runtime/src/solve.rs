@@ -371,7 +371,7 @@ pub fn simulate_with(
 
 /// The smallest model (in states) whose implicit solves go sparse by default: below
 /// it a dense LU is faster (see BENCHMARKS.md, the crossover).
-pub const SPARSE_FROM: usize = 400;
+pub const SPARSE_FROM: usize = 200;
 
 /// The largest structurally nonzero fraction of the Jacobian for which sparse solves
 /// are chosen by default.
