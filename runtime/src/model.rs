@@ -9,7 +9,10 @@
 //! - Every slice length is fixed by its [`ModelInfo`]: `x` and `dx` have
 //!   `states.len()` entries, `effort` and `flow` have `bonds.len()`, `y` has
 //!   `outputs.len()`, `jac` has `states.len()^2` (row-major, `jac[i * n + j] =
-//!   d dx_i / d x_j`), and `k` is whatever [`Model::prepare`] returned.
+//!   d dx_i / d x_j`), `v` and `jv` have `states.len()`, and `k` is whatever
+//!   [`Model::prepare`] returned.
+//! - A [`Model::jacobian_pattern`], when given, holds every entry of the Jacobian
+//!   that can be nonzero.
 //! - The evaluation functions do not allocate and have no side effects.
 //! - Power on bond `b` is `effort[b] * flow[b]`, positive in the bond's direction
 //!   (from `bonds[b].from` to `bonds[b].to`).

@@ -8,6 +8,7 @@
 //!   orthogonal columns, `crate::sparsity`) scattered into it;
 //! - [`SparseBackend`] (faer, sparse LU): the compressed Jacobian written into a
 //!   sparse matrix of the model's pattern (diffsol's `FaerSparseMat`, `FaerSparseLU`).
+//!
 //! The output function is the power on every bond, `[|e_b f_b|..., e_b f_b...]` from
 //! [`Model::instrumented`]; diffsol integrates it alongside the state under its own error
 //! control, which gives the activity and the signed work. The integrated outputs do not
