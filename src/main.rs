@@ -100,7 +100,7 @@ enum Command {
     Fit(cmd::fit::Args),
     /// Find where a group's maximum relative activity is below a threshold, in few runs.
     #[command(
-        after_help = "Example:\n  bgc zone models/beam.bg --interpret --range m_L=0.1:300 --range omega=1:12 --group flexible --threshold 0.05 --strategy adaptive -o zone"
+        after_help = "Example:\n  bgc zone models/beam.bg --range m_L=0.1:300 --range omega=1:12 --group flexible --threshold 0.05 --strategy adaptive -o zone"
     )]
     Zone(cmd::zone::Args),
 }

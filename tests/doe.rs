@@ -193,8 +193,79 @@ fn zone_search_is_reused_and_scored_without_new_runs() {
     }
 }
 
+/// The zone's runs are sweep points: the compiled simulator (the default) and the
+/// interpreter evaluate the same points to the same responses, and a point's
+/// response is what `bgc activity` reports for it (a separate path: one run, the
+/// JSON report).
 #[test]
-fn zone_refuses_unknown_names_and_needs_the_interpreter() {
+fn zone_compiled_and_interpreted_agree_with_activity() {
+    let dir = temp_dir("zone-backends");
+    let search = |interpret: bool, out: &std::path::Path| {
+        let mut args = vec![
+            "zone",
+            "models/quarter_car.bg",
+            "--range",
+            "k_s=1e4:3e4",
+            "--range",
+            "c_s=500:3000",
+            "--group",
+            "unsprung",
+            "--threshold",
+            "0.5",
+            "--cells",
+            "2",
+            "--depth",
+            "1",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        if interpret {
+            args.push("--interpret");
+        }
+        let run = bgc(&args);
+        assert_eq!(run.status.code(), Some(0), "{}", text(&run.stderr));
+        rows(&std::fs::read_to_string(out.join("points.csv")).unwrap())
+    };
+    let compiled = search(false, &dir.join("compiled"));
+    let interpreted = search(true, &dir.join("interpreted"));
+    assert_eq!(compiled.len(), interpreted.len());
+    assert!(compiled.len() > 9, "{compiled:?}");
+    let number = |s: &str| s.parse::<f64>().unwrap();
+    for (c, i) in compiled.iter().zip(&interpreted).skip(1) {
+        // Same point, same verdict, the same response to the agreement of the
+        // compiled and interpreted models.
+        assert_eq!(c[..2], i[..2]);
+        assert_eq!(c[3], i[3], "{c:?} {i:?}");
+        assert!((number(&c[2]) - number(&i[2])).abs() <= 1e-9 * number(&i[2]).abs());
+    }
+    for row in compiled.iter().skip(1).step_by(4) {
+        let report = bgc(&[
+            "activity",
+            "models/quarter_car.bg",
+            "--set",
+            &format!("k_s={}", row[0]),
+            "--set",
+            &format!("c_s={}", row[1]),
+            "--json",
+        ]);
+        assert_eq!(report.status.code(), Some(0), "{}", text(&report.stderr));
+        let json: serde_json::Value = serde_json::from_str(&text(&report.stdout)).unwrap();
+        let group = json["groups"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|g| g["group"] == "unsprung")
+            .unwrap();
+        let max_ra = group["max_ra"].as_f64().unwrap();
+        assert!(
+            (max_ra - number(&row[2])).abs() <= 1e-14 * max_ra,
+            "{row:?}: {max_ra}"
+        );
+    }
+}
+
+#[test]
+fn zone_refuses_unknown_names() {
     let out = bgc(&[
         "zone",
         "models/quarter_car.bg",
@@ -232,7 +303,13 @@ fn zone_refuses_unknown_names_and_needs_the_interpreter() {
         "k_s=1e4:3e4",
         "--group",
         "unsprung",
+        "--jobs",
+        "0",
     ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("--interpret"));
+    assert!(
+        text(&out.stderr).contains("--jobs 0"),
+        "{}",
+        text(&out.stderr)
+    );
 }

@@ -11,12 +11,19 @@
 //! - The error control is scale-aware: a state's absolute tolerance is `atol` times the
 //!   state's scale (see `tolerance_scales`: at least 1, more for a state that is or
 //!   soon becomes large), so a model in large units integrates as it would in small ones.
-//! - Activity and work are integrated by diffsol's output integration, inside the same
-//!   error control as the state (same `rtol`, and `atol` itself): they are never summed
-//!   from the output samples. The solver is stopped exactly at `from` and `to`, and the window
-//!   values are the differences of the running integrals there, so the integrands stay
-//!   smooth (no switch inside a step). Their absolute error is therefore of the order of
-//!   `rtol` times the integral from 0 to `to`.
+//! - Activity and work are integrated over every accepted step, never summed from the
+//!   output samples. The implicit methods integrate them with 3-point Gauss-Legendre
+//!   quadrature on the method's own interpolant of the step (`Quadrature`): exact for
+//!   a power polynomial of degree 5 over the step, so on the steps the state's error
+//!   control chooses its error is far below `rtol`; where the power changes sign inside
+//!   a step, `|e f|` is integrated exactly on the quadratic through the nodes, piece
+//!   by piece between its roots, so the kink costs no order of accuracy. Keeping
+//!   them out of diffsol's output integration spares its history of `2 x bonds` rows,
+//!   which cost the BDF method most of its time on the bench models. The explicit
+//!   method integrates them as diffsol outputs inside the same error control as the
+//!   state (same `rtol`, and `atol` itself), at no extra model evaluation (its stages
+//!   evaluate the model instrumented). The solver is stopped exactly at `from` and
+//!   `to`, and the window values are the differences of the running integrals there.
 //! - A run that fails (a non-finite state or derivative, step size collapse, too many
 //!   steps, any error inside the solver) is not an `Err`: the [`Simulation`] carries the
 //!   samples computed up to the last good step, then that step's state itself, and a
@@ -374,6 +381,8 @@ struct Run<'a> {
     g_to: Option<(Vec<f64>, Vec<f64>)>,
     /// The last accepted step: time, state, running integrals.
     last: (f64, Vec<f64>, Vec<f64>),
+    /// Model evaluations of the bond power by `Quadrature`.
+    quadrature_evals: usize,
     failure: Option<Failure>,
     steps: usize,
 }
@@ -485,6 +494,7 @@ impl<'a> Run<'a> {
             g_from: (from == 0.0).then(|| (zeros.clone(), x0.to_vec())),
             g_to: None,
             last: (0.0, x0.to_vec(), zeros),
+            quadrature_evals: 0,
             failure: None,
             steps: 0,
         };
@@ -611,7 +621,7 @@ impl<'a> Run<'a> {
                 steps,
                 rejected_steps: rejected,
                 rhs_evals: c.rhs,
-                power_evals: c.instrumented,
+                power_evals: c.instrumented + self.quadrature_evals,
                 jacobian_evals: c.jacobian,
             },
             failure: self.failure,
@@ -686,7 +696,7 @@ fn integrate(
         .t0(0.0)
         .rtol(o.rtol)
         .atol(state_scale.iter().map(|s| o.atol * s).collect::<Vec<_>>());
-    if nb > 0 {
+    if eqn.solver_integrates_power() {
         builder = builder
             .integrate_out(true)
             .out_rtol(o.rtol)
@@ -735,6 +745,138 @@ fn min_step_at(t: f64) -> f64 {
     (16.0 * f64::EPSILON * t.abs()).max(1e-200)
 }
 
+/// The bond power `[|e f|..., e f...]` integrated over one accepted step of an implicit
+/// method: 3-point Gauss-Legendre on the method's interpolant of the step (the
+/// polynomial its error control accepted), one instrumented model evaluation per node;
+/// `|e f|` across a sign change as in [`gauss_3_integrals`].
+struct Quadrature {
+    /// The interpolated state at a node.
+    x: eqn::V,
+    dx: Vec<f64>,
+    effort: Vec<f64>,
+    flow: Vec<f64>,
+    /// Each bond's power at the nodes of the step.
+    power: Vec<[f64; 3]>,
+    /// Instrumented evaluations made.
+    evals: usize,
+}
+
+/// Gauss-Legendre nodes on [-1, 1] and their weights (3 points: exact to degree 5).
+const GAUSS_3: [(f64, f64); 3] = [
+    (-0.774_596_669_241_483_4, 5.0 / 9.0),
+    (0.0, 8.0 / 9.0),
+    (0.774_596_669_241_483_4, 5.0 / 9.0),
+];
+
+impl Quadrature {
+    fn new(model: &dyn Model, x: eqn::V) -> Self {
+        let nb = model.info().bonds.len();
+        Quadrature {
+            dx: vec![0.0; values(&x).len()],
+            x,
+            effort: vec![0.0; nb],
+            flow: vec![0.0; nb],
+            power: vec![[0.0; 3]; nb],
+            evals: 0,
+        }
+    }
+
+    /// Adds the integrals over `[t0, t1]` (the step just accepted) to `g`.
+    fn add_step<'s, E, S>(
+        &mut self,
+        solver: &S,
+        model: &dyn Model,
+        k: &[f64],
+        t0: f64,
+        t1: f64,
+        g: &mut [f64],
+    ) -> Result<(), String>
+    where
+        E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
+        S: OdeSolverMethod<'s, E>,
+    {
+        let (mid, half) = ((t0 + t1) / 2.0, (t1 - t0) / 2.0);
+        let nb = self.effort.len();
+        let (abs, signed) = g.split_at_mut(nb);
+        for (i, (node, _)) in GAUSS_3.into_iter().enumerate() {
+            let t = mid + node * half;
+            solver
+                .interpolate_inplace(t, &mut self.x)
+                .map_err(|e| format!("interpolation at t = {t} failed: {e}"))?;
+            model.instrumented(
+                t,
+                values(&self.x),
+                k,
+                &mut self.dx,
+                &mut self.effort,
+                &mut self.flow,
+            );
+            self.evals += 1;
+            for b in 0..nb {
+                self.power[b][i] = self.effort[b] * self.flow[b];
+            }
+        }
+        for (b, p) in self.power.iter().enumerate() {
+            let (signed_step, abs_step) = gauss_3_integrals(p);
+            signed[b] += half * signed_step;
+            abs[b] += half * abs_step;
+        }
+        Ok(())
+    }
+}
+
+/// `(integral p, integral |p|)` over `[-1, 1]` of the quadratic `q` through the power
+/// at the three Gauss nodes. The first is the Gauss sum (exact for a power polynomial
+/// of degree 5). The second is the same where `q` keeps its sign; where the power
+/// changes sign inside the step, `|p|` has a kink that no quadrature rule
+/// integrates to its order, so `|q|` is integrated exactly, piece by piece between
+/// its roots: the error at a sign change is then that of the quadratic, not of the
+/// rule across the kink.
+fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
+    let s = GAUSS_3[2].0;
+    let (c, b, a) = (
+        p[1],
+        (p[2] - p[0]) / (2.0 * s),
+        (p[0] + p[2] - 2.0 * p[1]) / (2.0 * s * s),
+    );
+    let signed = GAUSS_3.iter().zip(p).map(|((_, w), v)| w * v).sum::<f64>();
+    // The roots of q inside (-1, 1), in order.
+    let mut roots = [0.0f64; 2];
+    let mut n = 0;
+    let mut push = |r: f64| {
+        if r > -1.0 && r < 1.0 {
+            roots[n] = r;
+            n += 1;
+        }
+    };
+    let scale = a.abs() + b.abs() + c.abs();
+    if a.abs() <= 1e-12 * scale {
+        if b != 0.0 {
+            push(-c / b);
+        }
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc > 0.0 {
+            // The stable form: no cancellation between -b and the root.
+            let qq = -0.5 * (b + b.signum() * disc.sqrt());
+            let (r1, r2) = (qq / a, if qq != 0.0 { c / qq } else { 0.0 });
+            push(r1.min(r2));
+            push(r1.max(r2));
+        }
+    }
+    if n == 0 {
+        return (signed, signed.abs());
+    }
+    let antiderivative = |x: f64| ((a / 3.0 * x + b / 2.0) * x + c) * x;
+    let mut total = 0.0;
+    let mut lo = -1.0;
+    for &r in roots[..n].iter().chain([1.0].iter()) {
+        total += (antiderivative(r) - antiderivative(lo)).abs();
+        lo = r;
+    }
+    (signed, total)
+}
+
 fn drive<'s, E, S>(run: &mut Run, eqn: &ModelEqn, mut solver: S) -> (usize, usize)
 where
     E: OdeEquations<T = f64, V = eqn::V, M = M> + 's,
@@ -747,6 +889,11 @@ where
     let Some(mut tstop) = run.stops.next() else {
         return stats(&solver);
     };
+    // The step's state and running integrals, reused from step to step.
+    let mut x = run.last.1.clone();
+    let mut g = run.last.2.clone();
+    let mut quadrature = (!eqn.solver_integrates_power() && !g.is_empty())
+        .then(|| Quadrature::new(run.model, solver.state().y.clone()));
     if let Err(e) = solver.set_stop_time(tstop) {
         run.fail(format!("the solver rejected the end time: {e}"), None);
         return stats(&solver);
@@ -793,16 +940,21 @@ where
             }
         };
         run.steps += 1;
-        let state = solver.state();
-        let t = state.t;
-        let x = values(state.y).to_vec();
-        let g = if !run.model.info().bonds.is_empty() {
-            values(state.g).to_vec()
-        } else {
-            vec![]
-        };
+        let (t_start, t) = (run.last.0, solver.state().t);
+        x.copy_from_slice(values(solver.state().y));
+        match &mut quadrature {
+            Some(q) => {
+                g.copy_from_slice(&run.last.2);
+                if let Err(message) = q.add_step(&solver, run.model, run.k, t_start, t, &mut g) {
+                    run.fail(message, None);
+                    break;
+                }
+            }
+            None if !g.is_empty() => g.copy_from_slice(values(solver.state().g)),
+            None => {}
+        }
         // The solver's own derivative at the new point: no extra model evaluation.
-        if let Some((i, in_state, value)) = first_nonfinite(&x, values(state.dy)) {
+        if let Some((i, in_state, value)) = first_nonfinite(&x, values(solver.state().dy)) {
             let message = if in_state {
                 format!(
                     "the value of `{}` became {value} in the step to t = {t}",
@@ -844,7 +996,10 @@ where
             run.fail(message, None);
             break;
         }
-        run.last = (t, x, g);
+        // The new step becomes the last good one; its buffers take the old one's.
+        run.last.0 = t;
+        std::mem::swap(&mut run.last.1, &mut x);
+        std::mem::swap(&mut run.last.2, &mut g);
         if run.times.len() >= run.max_samples && run.o.output == Output::EveryStep {
             run.fail(
                 format!(
@@ -874,6 +1029,7 @@ where
             }
         }
     }
+    run.quadrature_evals = quadrature.map_or(0, |q| q.evals);
     // After a failure, the last good state ends the samples.
     if run.failure.is_some() {
         let (t, x, _) = run.last.clone();
@@ -882,4 +1038,36 @@ where
         }
     }
     stats(&solver)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gauss_3_integrals;
+
+    /// The power at the Gauss nodes of `p(x)` on [-1, 1].
+    fn at_nodes(p: impl Fn(f64) -> f64) -> [f64; 3] {
+        let s = (0.6f64).sqrt();
+        [p(-s), p(0.0), p(s)]
+    }
+
+    #[test]
+    fn the_activity_of_a_step_is_exact_across_sign_changes_of_a_quadratic() {
+        // x^2 - 1/4: two sign changes; integral 1/6, integral of |.| 1/2 (the Gauss
+        // sum of |p| at the nodes would give 0.611).
+        let (signed, abs) = gauss_3_integrals(&at_nodes(|x| x * x - 0.25));
+        assert!((signed - 1.0 / 6.0).abs() < 1e-15, "{signed}");
+        assert!((abs - 0.5).abs() < 1e-15, "{abs}");
+        // x - 0.3: one sign change; |.| integrates to (1.3^2 + 0.7^2) / 2.
+        let (signed, abs) = gauss_3_integrals(&at_nodes(|x| x - 0.3));
+        assert!((signed + 0.6).abs() < 1e-15, "{signed}");
+        assert!((abs - 1.09).abs() < 1e-15, "{abs}");
+        // No sign change: the Gauss rule, exact to degree 5.
+        let p = |x: f64| 2.0 + x.powi(5) - x.powi(4);
+        let (signed, abs) = gauss_3_integrals(&at_nodes(p));
+        assert!((signed - (4.0 - 0.4)).abs() < 1e-14, "{signed}");
+        assert_eq!(signed, abs);
+        // A negative power without roots: |.| is minus the integral.
+        let (signed, abs) = gauss_3_integrals(&at_nodes(|x| -1.0 - x * x));
+        assert!((signed + 2.0 + 2.0 / 3.0).abs() < 1e-15 && abs == -signed);
+    }
 }

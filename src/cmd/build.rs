@@ -147,7 +147,7 @@ pub fn front_end(
 }
 
 /// [`simulator`] of a model already through the front end.
-fn simulator_of(
+pub fn simulator_of(
     system: &bgc_lang::equations::ir::System,
     file: &Path,
     crate_dir: Option<&Path>,

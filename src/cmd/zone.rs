@@ -3,11 +3,16 @@
 //! (the rigid model's validity zone), found with few runs.
 //!
 //! The search itself is [`bgc_runtime::doe::zone`] (its module documentation explains
-//! both strategies); this command only turns points into runs of the model. A run
-//! is `bgc activity` at the point's parameter values (the other parameters from the
-//! model or `--set`), and its response is the group's `max_ra`; a failed run counts
-//! as outside and is listed. The runs go through [`model_evaluator`], the one place
-//! that knows how a point is evaluated.
+//! both strategies); this command only turns points into runs of the model. Each
+//! batch of the search (the coarse grid, then each refinement round) is one sweep
+//! over its points (`sweep --points`, [`bgc_runtime::sweep`]): by default in the
+//! model's compiled simulator (built and cached as for `bgc activity`), with
+//! `--interpret` in this process; either way the points of a batch run in parallel
+//! (`--jobs`, default all cores). A run is the sweep's point, `bgc activity` at the
+//! point's parameter values (the other parameters from the model or `--set`), and its
+//! response is the group's `max_ra`; a failed run counts as outside and is listed.
+//! The runs go through [`sweep_evaluator`], the one place that knows how a point is
+//! evaluated.
 //!
 //! Outputs: a summary (standard output, or standard error with `--classify`): runs,
 //! batches, the share of the box inside, the boundary; with `-o DIR`:
@@ -26,19 +31,20 @@
 //! Exit codes: 0 done; 1 the model does not compile, a file cannot be read or
 //! written; 2 bad arguments (unknown parameter or group, a range without width, ...).
 
+use std::cell::RefCell;
 use std::collections::HashMap;
+use std::ffi::OsString;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use bgc_runtime::activity::{analyze, AnalysisOptions};
+use bgc_lang::interpret::Interpreter;
 use bgc_runtime::cli;
 use bgc_runtime::doe::svg::{self, Mark};
 use bgc_runtime::doe::zone::{self, AdaptiveOptions, RsmOptions, Zone};
 use bgc_runtime::doe::Factor;
-use bgc_runtime::solve::simulate;
 use bgc_runtime::suggest::closest;
-use bgc_runtime::Model;
+use bgc_runtime::ModelInfo;
 
 use super::fit::{csv_field, Table};
 
@@ -65,9 +71,13 @@ pub struct Args {
     pub threshold: f64,
     #[arg(long, value_enum, default_value_t = StrategyArg::Adaptive)]
     pub strategy: StrategyArg,
-    /// Evaluate the equations with the interpreter, in-process (required for now).
+    /// Evaluate the equations with the interpreter, in this process, instead of
+    /// compiling a simulator.
     #[arg(long)]
     pub interpret: bool,
+    /// Points run at once (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
     /// Override a compile-time `const`, e.g. `--const n_flex=0` (repeatable).
     #[arg(long = "const", value_name = "NAME=VALUE")]
     pub consts: Vec<String>,
@@ -130,8 +140,8 @@ fn fail(message: &str) -> ExitCode {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    if !args.interpret {
-        return usage("bgc zone runs the model in-process with the interpreter: add --interpret");
+    if args.jobs == Some(0) {
+        return usage("--jobs 0: give at least 1 (or leave it out for all cores)");
     }
     let factors = match super::design::parse_factors(&args.ranges) {
         Ok(f) => f,
@@ -157,11 +167,27 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    let model = bgc_lang::interpret::Interpreter::new(system);
-    let mut evaluate = match model_evaluator(&model, &args, &factors) {
-        Ok(e) => e,
-        Err(e) => return usage(&e),
+    if let Err(e) = check_names(&system.info, &args, &factors) {
+        return usage(&e);
+    }
+    let backend = if args.interpret {
+        Backend::Interpreted(Interpreter::new(system))
+    } else {
+        match super::build::simulator_of(&system, &args.file, None, false) {
+            Ok(bin) => Backend::Compiled(bin),
+            Err(e) => {
+                eprintln!("{e}");
+                return ExitCode::from(1);
+            }
+        }
     };
+    let scratch = std::env::temp_dir().join(format!("bgc-zone-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    if let Err(e) = std::fs::create_dir_all(&scratch) {
+        return fail(&format!("cannot create {}: {e}", scratch.display()));
+    }
+    let fatal = RefCell::new(None);
+    let mut evaluate = sweep_evaluator(&backend, &args, &factors, &scratch, &fatal);
     let reused = match &args.reuse {
         Some(path) => match read_points(path, &factors, &response_column(&args.group)) {
             Ok(r) => r,
@@ -214,6 +240,11 @@ pub fn run(args: Args) -> ExitCode {
             )
         }
     };
+    let _ = std::fs::remove_dir_all(&scratch);
+    if let Some((code, message)) = fatal.borrow_mut().take() {
+        eprintln!("error: {message}");
+        return ExitCode::from(code);
+    }
     let found = match found {
         Ok(z) => z,
         Err(e) => return usage(&e),
@@ -264,22 +295,12 @@ fn rsm_bounds(specs: &[String], factors: &[Factor]) -> Result<Option<Vec<Factor>
         .map(Some)
 }
 
-/// The evaluator of points through the model: every point is one activity run with
-/// the factors set, its response the group's maximum RA. Checks the names first (an
-/// unknown parameter or group is an error listing the valid ones).
-pub fn model_evaluator<'m>(
-    model: &'m dyn Model,
-    args: &Args,
-    factors: &[Factor],
-) -> Result<Box<zone::Evaluator<'m>>, String> {
-    let info = model.info();
-    let base = cli::parse_overrides(info, &args.set)?;
+/// Checks the names before anything runs: the ranges' parameters (an unknown one is
+/// an error listing the valid ones, a `--set` one too) and the group.
+fn check_names(info: &ModelInfo, args: &Args, factors: &[Factor]) -> Result<(), String> {
+    cli::parse_overrides(info, &args.set)?;
     let names: Vec<String> = factors.iter().map(|f| format!("{}=0", f.name)).collect();
     cli::parse_overrides(info, &names)?;
-    let indices: Vec<usize> = factors
-        .iter()
-        .map(|f| info.parameter_index(&f.name).expect("checked above"))
-        .collect();
     if !info.groups.iter().any(|g| g.name == args.group) {
         let valid: Vec<&str> = info.groups.iter().map(|g| g.name.as_str()).collect();
         let mut m = format!("unknown group `{}`", args.group);
@@ -293,38 +314,161 @@ pub fn model_evaluator<'m>(
         }
         return Err(m);
     }
-    let sim_args = args.solver.simulate_args(&[]);
-    let (from, to, group) = (args.from, args.to, args.group.clone());
-    let analysis = AnalysisOptions {
-        threshold: args.threshold.max(0.0),
+    Ok(())
+}
+
+/// Where the points of a search are run: the model's compiled simulator (built and
+/// cached as for `bgc activity`), or the interpreter in this process.
+enum Backend {
+    Compiled(PathBuf),
+    Interpreted(Interpreter),
+}
+
+/// The evaluator of points through the model: each batch of the search (a refinement
+/// round) is one `sweep --points` over its points, so every point is the sweep's own
+/// point (`bgc activity` at the point's values, the other parameters from the model or
+/// `--set`), all of a batch in parallel; the response is the group's `max_ra`, a
+/// failed point an error with its message. A sweep that cannot run at all (bad
+/// options) stops the search: its message is kept in `fatal`.
+fn sweep_evaluator<'a>(
+    backend: &'a Backend,
+    args: &'a Args,
+    factors: &'a [Factor],
+    scratch: &'a Path,
+    fatal: &'a RefCell<Option<(u8, String)>>,
+) -> impl FnMut(&[Vec<f64>]) -> Vec<Result<f64, String>> + 'a {
+    let mut round = 0usize;
+    move |points: &[Vec<f64>]| {
+        if points.is_empty() || fatal.borrow().is_some() {
+            return vec![Err("not run".into()); points.len()];
+        }
+        round += 1;
+        match sweep_batch(
+            backend,
+            args,
+            factors,
+            points,
+            &scratch.join(format!("round-{round}")),
+        ) {
+            Ok(results) => results,
+            Err(e) => {
+                let message = format!("evaluating {} points: {}", points.len(), e.1);
+                *fatal.borrow_mut() = Some((e.0, message));
+                vec![Err("not run".into()); points.len()]
+            }
+        }
+    }
+}
+
+/// One batch as a sweep in `dir`: `dir.csv` holds the points, `dir/points.csv` the
+/// results. Err: (exit code, message) when the sweep did not run.
+fn sweep_batch(
+    backend: &Backend,
+    args: &Args,
+    factors: &[Factor],
+    points: &[Vec<f64>],
+    dir: &Path,
+) -> Result<Vec<Result<f64, String>>, (u8, String)> {
+    let input = dir.with_extension("csv");
+    let mut text: String = factors
+        .iter()
+        .map(|f| csv_field(&f.name))
+        .collect::<Vec<_>>()
+        .join(",");
+    text.push('\n');
+    for p in points {
+        // `{}` of an f64 is the shortest text that parses back to the same number.
+        let cells: Vec<String> = p.iter().map(|v| v.to_string()).collect();
+        let _ = writeln!(text, "{}", cells.join(","));
+    }
+    std::fs::write(&input, text)
+        .map_err(|e| (1, format!("cannot write {}: {e}", input.display())))?;
+    let words = sweep_words(args, &input, dir);
+    let code = match backend {
+        Backend::Interpreted(model) => {
+            let mut all: Vec<OsString> = vec!["bgc".into(), "sweep".into()];
+            all.extend(words);
+            let code = cli::main_with_args(model, all);
+            (code != ExitCode::SUCCESS).then_some(())
+        }
+        Backend::Compiled(bin) => {
+            let status = std::process::Command::new(bin)
+                .arg("sweep")
+                .args(&words)
+                .stdout(std::process::Stdio::null())
+                .status()
+                .map_err(|e| (1, format!("cannot run `{}`: {e}", bin.display())))?;
+            if status.code() == Some(2) {
+                return Err((2, "the sweep refused its arguments (see above)".into()));
+            }
+            (!status.success()).then_some(())
+        }
     };
-    Ok(Box::new(move |points: &[Vec<f64>]| {
-        points
-            .iter()
-            .map(|point| {
-                let mut overrides = base.clone();
-                for (i, v) in indices.iter().zip(point) {
-                    overrides[*i] = Some(*v);
-                }
-                let k = model.prepare(&overrides);
-                let run_args = cli::with_model_defaults(&sim_args, info, &k);
-                let t_end = run_args.solver.t_end.unwrap_or(cli::DEFAULT_END_TIME);
-                let window = (from.unwrap_or(0.0), to.unwrap_or(t_end));
-                let options = cli::solve_options(&run_args, Some(window));
-                let sim = simulate(model, &k, &options).map_err(|e| e.to_string())?;
-                if let Some(f) = &sim.failure {
-                    return Err(f.to_string());
-                }
-                let report = analyze(info, &sim.measurement, &analysis);
-                report
-                    .groups
-                    .iter()
-                    .find(|g| g.group == group)
-                    .and_then(|g| g.max_ra)
-                    .ok_or_else(|| format!("group `{group}` has no measured boundary bond"))
-            })
-            .collect()
-    }))
+    // Exit code 1 with a complete points.csv means some points failed: they are read
+    // as failures. Anything else without the file is an error of the sweep itself.
+    let results = dir.join("points.csv");
+    let table = Table::read(&results).map_err(|e| {
+        (
+            if code.is_some() { 2 } else { 1 },
+            format!("the sweep gave no results ({e})"),
+        )
+    })?;
+    let column = |name: &str| table.column(name, "result").map_err(|e| (1, e));
+    let (index, response, error) = (
+        column("point")?,
+        column(&response_column(&args.group))?,
+        column("error")?,
+    );
+    let mut out: Vec<Result<f64, String>> = vec![Err("no result".into()); points.len()];
+    for (_, cells) in &table.rows {
+        let cell = |c: usize| cells.get(c).map_or("", String::as_str);
+        let Some(slot) = cell(index)
+            .parse::<usize>()
+            .ok()
+            .and_then(|i| out.get_mut(i))
+        else {
+            continue;
+        };
+        *slot = match cell(response).parse::<f64>() {
+            Ok(v) => Ok(v),
+            Err(_) if !cell(error).is_empty() => Err(cell(error).to_string()),
+            Err(_) => Err(format!(
+                "group `{}` has no measured boundary bond",
+                args.group
+            )),
+        };
+    }
+    Ok(out)
+}
+
+/// The `sweep` arguments of one batch: the points file, the folder, the threshold,
+/// `--set`, the solver options and the window.
+fn sweep_words(args: &Args, input: &Path, dir: &Path) -> Vec<OsString> {
+    let mut words: Vec<OsString> = vec![
+        "--points".into(),
+        input.into(),
+        "-o".into(),
+        dir.into(),
+        "--quiet".into(),
+        "--threshold".into(),
+        format!("{:?}", args.threshold.max(0.0)).into(),
+    ];
+    for s in &args.set {
+        words.push("--set".into());
+        words.push(s.into());
+    }
+    if let Some(j) = args.jobs {
+        words.push("--jobs".into());
+        words.push(j.to_string().into());
+    }
+    for (flag, value) in [("--from", args.from), ("--to", args.to)] {
+        if let Some(v) = value {
+            words.push(flag.into());
+            words.push(format!("{v:?}").into());
+        }
+    }
+    words.extend(args.solver.to_args());
+    words
 }
 
 /// The responses of an earlier `points.csv`, by the exact bits of each point.

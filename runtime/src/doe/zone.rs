@@ -287,7 +287,26 @@ struct Search<'e, 'a> {
     evaluate: &'e mut Evaluator<'a>,
 }
 
-impl Search<'_, '_> {
+impl<'e, 'a> Search<'e, 'a> {
+    /// A search over `lattice` with nothing evaluated yet.
+    fn new(
+        factors: &[Factor],
+        lattice: Lattice,
+        threshold: f64,
+        evaluate: &'e mut Evaluator<'a>,
+    ) -> Self {
+        Search {
+            factors: factors.to_vec(),
+            lattice,
+            threshold,
+            nodes: Nodes::default(),
+            evaluations: Vec::new(),
+            batches: 0,
+            failures: 0,
+            evaluate,
+        }
+    }
+
     /// Evaluates the nodes not yet known, in one batch.
     fn ensure(&mut self, wanted: impl IntoIterator<Item = Vec<i64>>) -> Result<(), String> {
         let mut seen = HashSet::new();
@@ -432,16 +451,7 @@ pub fn adaptive(
         ));
     }
     let lattice = Lattice { n: cells * coarse };
-    let mut search = Search {
-        factors: factors.to_vec(),
-        lattice,
-        threshold,
-        nodes: Nodes::default(),
-        evaluations: Vec::new(),
-        batches: 0,
-        failures: 0,
-        evaluate,
-    };
+    let mut search = Search::new(factors, lattice, threshold, evaluate);
     let mut leaves: HashSet<(Vec<i64>, i64)> = closure(&vec![0; k], cells - 1)
         .into_iter()
         .map(|c| (c.iter().map(|i| i * coarse).collect(), coarse))
@@ -875,16 +885,7 @@ pub fn rsm(
     }
     let size = 4i64 << options.max_depth;
     let lattice = Lattice { n: size };
-    let mut search = Search {
-        factors: factors.to_vec(),
-        lattice,
-        threshold,
-        nodes: Nodes::default(),
-        evaluations: Vec::new(),
-        batches: 0,
-        failures: 0,
-        evaluate,
-    };
+    let mut search = Search::new(factors, lattice, threshold, evaluate);
     let design = region_design(k);
     let mut warnings = Vec::new();
     let mut leaves: Vec<Leaf> = Vec::new();

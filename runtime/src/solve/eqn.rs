@@ -2,10 +2,14 @@
 //!
 //! The right-hand side is [`Model::derivatives`], its Jacobian is [`Model::jacobian`]
 //! written straight into diffsol's dense matrix (no finite differences, no colouring).
-//! The output function is the power on every bond, `[|e_b f_b|..., e_b f_b...]` from
-//! [`Model::instrumented`]; diffsol integrates it alongside the state under its own error
-//! control, which gives the activity and the signed work. The integrated outputs do not
-//! feed back into the state equations, so the state Jacobian is unchanged.
+//! For the explicit method the output function is the power on every bond,
+//! `[|e_b f_b|..., e_b f_b...]` from [`Model::instrumented`]; diffsol integrates it
+//! alongside the state under its own error control, which gives the activity and the
+//! signed work (its stages evaluate the right-hand side instrumented, so the power
+//! costs no further model evaluation). The implicit methods have no output function:
+//! `solve` integrates the power over each accepted step itself (see `solve::Quadrature`).
+//! The integrated outputs do not feed back into the state equations, so the state
+//! Jacobian is unchanged.
 
 use std::cell::{Cell, RefCell};
 
@@ -60,9 +64,10 @@ pub(crate) struct ModelEqn<'m> {
     scratch: RefCell<Scratch>,
     pub(crate) counters: Cell<Counters>,
     pub(crate) nonfinite: Cell<Option<NonFinite>>,
-    /// Evaluate the right-hand side with [`Model::instrumented`] and keep the bond
-    /// power: explicit Runge-Kutta asks for the output at every stage right after the
-    /// right-hand side at the same point, so one model evaluation serves both.
+    /// The bond power is diffsol's output, and the right-hand side is evaluated with
+    /// [`Model::instrumented`] to keep it: explicit Runge-Kutta asks for the output at
+    /// every stage right after the right-hand side at the same point, so one model
+    /// evaluation serves both. False: no output (the caller integrates the power).
     rhs_instrumented: bool,
 }
 
@@ -94,6 +99,12 @@ impl<'m> ModelEqn<'m> {
             nonfinite: Cell::new(None),
             rhs_instrumented: rhs_instrumented && nb > 0,
         }
+    }
+
+    /// Whether diffsol integrates the bond power itself (its output function); otherwise
+    /// the caller does.
+    pub(crate) fn solver_integrates_power(&self) -> bool {
+        self.rhs_instrumented
     }
 
     fn count(&self, f: impl FnOnce(&mut Counters)) {
@@ -288,7 +299,11 @@ impl Op for ModelEqn<'_> {
         self.n
     }
     fn nout(&self) -> usize {
-        2 * self.nb
+        if self.rhs_instrumented {
+            2 * self.nb
+        } else {
+            0
+        }
     }
     fn nparams(&self) -> usize {
         0
@@ -315,8 +330,9 @@ impl<'m> OdeEquations for ModelEqn<'m> {
         None
     }
     fn out(&self) -> Option<Power<'_, 'm>> {
-        // Without bonds there is nothing to integrate (and diffsol wants no empty output).
-        (self.nb > 0).then_some(Power(self))
+        // Without bonds there is nothing to integrate (and diffsol wants no empty
+        // output); `rhs_instrumented` is false when there are none.
+        self.rhs_instrumented.then_some(Power(self))
     }
     fn reset(&self) -> Option<Unused<'_>> {
         None
