@@ -3,7 +3,9 @@
 # max RA stays below 0.05 over road amplitude A 0.001 .. 0.4 m, wavelength lambda
 # 1 .. 20 m and payload m_L 10 .. 1500 kg (the union of the ranges of Table 5.1's
 # three combinations), found by `bgc zone --strategy adaptive` and scored against a
-# coarse full grid made with `bgc sweep` (7 x 7 x 7 = 343 points, 60 s each).
+# coarse full grid made with `bgc sweep` (7 x 7 x 7 = 343 points, 60 s each). The
+# search's lattice (3 coarse cells per factor, one level of refinement: 6 steps) has
+# the grid's values as its nodes, so the search can at most run the grid.
 #
 #   studies/truck_zone3d.sh [OUT]       (default OUT: studies/results/truck_zone3d)
 #
@@ -21,9 +23,9 @@ ranges=(--range A=0.001:0.4 --range lambda=1:20 --range m_L=10:1500)
     --grid A=0.001:0.4:7 --grid lambda=1:20:7 --grid m_L=10:1500:7 \
     --quiet -o "$out/grid" $resume > /dev/null || [ $? -eq 1 ]
 "$BGC" zone models/truck.bg "${ranges[@]}" --group flexible --threshold 0.05 \
-    --strategy adaptive --cells 3 --depth 2 -o "$out/zone"
+    --strategy adaptive --cells 3 --depth 1 -o "$out/zone"
 "$BGC" zone models/truck.bg "${ranges[@]}" --group flexible --threshold 0.05 \
-    --strategy adaptive --cells 3 --depth 2 \
+    --strategy adaptive --cells 3 --depth 1 \
     --reuse "$out/zone/points.csv" --classify "$out/grid/points.csv" \
     > "$out/classified.csv" 2> /dev/null
 # Columns by name: the grid's verdict `flexible.valid`, the zone's `inside`.

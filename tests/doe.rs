@@ -224,7 +224,10 @@ fn zone_compiled_and_interpreted_agree_with_activity() {
         }
         let run = bgc(&args);
         assert_eq!(run.status.code(), Some(0), "{}", text(&run.stderr));
-        rows(&std::fs::read_to_string(out.join("points.csv")).unwrap())
+        // The search's order within a batch is not fixed: compare point by point.
+        let mut r = rows(&std::fs::read_to_string(out.join("points.csv")).unwrap());
+        r[1..].sort_by(|a, b| a[..2].cmp(&b[..2]));
+        r
     };
     let compiled = search(false, &dir.join("compiled"));
     let interpreted = search(true, &dir.join("interpreted"));

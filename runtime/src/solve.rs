@@ -832,14 +832,33 @@ impl Quadrature {
 /// integrates to its order, so `|q|` is integrated exactly, piece by piece between
 /// its roots: the error at a sign change is then that of the quadratic, not of the
 /// rule across the kink.
+#[inline]
 fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
     let s = GAUSS_3[2].0;
+    let (w_outer, w_centre) = (GAUSS_3[0].1, GAUSS_3[1].1);
+    let signed = w_outer * (p[0] + p[2]) + w_centre * p[1];
+    // q(x) = a x^2 + b x + c through the nodes -s, 0, s.
     let (c, b, a) = (
         p[1],
         (p[2] - p[0]) / (2.0 * s),
         (p[0] + p[2] - 2.0 * p[1]) / (2.0 * s * s),
     );
-    let signed = GAUSS_3.iter().zip(p).map(|((_, w), v)| w * v).sum::<f64>();
+    // The common case, checked cheaply: the ends and the nodes agree in sign and the
+    // vertex, when inside, does not cross zero.
+    let (left, right) = (a - b + c, a + b + c);
+    let lo = left.min(right).min(p[0]).min(p[1]).min(p[2]);
+    let hi = left.max(right).max(p[0]).max(p[1]).max(p[2]);
+    if lo >= 0.0 || hi <= 0.0 {
+        let vertex = -b / (2.0 * a);
+        let dips = (lo >= 0.0 && a > 0.0) || (hi <= 0.0 && a < 0.0);
+        let crosses = dips && vertex.abs() < 1.0 && {
+            let q = (a * vertex + b) * vertex + c;
+            (lo >= 0.0 && q < 0.0) || (hi <= 0.0 && q > 0.0)
+        };
+        if !crosses {
+            return (signed, signed.abs());
+        }
+    }
     // The roots of q inside (-1, 1), in order.
     let mut roots = [0.0f64; 2];
     let mut n = 0;
@@ -1061,6 +1080,15 @@ mod tests {
         let (signed, abs) = gauss_3_integrals(&at_nodes(|x| x - 0.3));
         assert!((signed + 0.6).abs() < 1e-15, "{signed}");
         assert!((abs - 1.09).abs() < 1e-15, "{abs}");
+        // Positive at the ends and the nodes, negative between the roots 0.4 and 0.6:
+        // |.| adds twice the dip, 8 (0.2)^3 / 6.
+        let (signed, abs) = gauss_3_integrals(&at_nodes(|x| 8.0 * (x - 0.4) * (x - 0.6)));
+        assert!(
+            (signed - 8.0 * (2.0 / 3.0 + 0.48)).abs() < 1e-14,
+            "{signed}"
+        );
+        let dip = 8.0 * 0.2f64.powi(3) / 6.0;
+        assert!((abs - (signed + 2.0 * dip)).abs() < 1e-14, "{abs}");
         // No sign change: the Gauss rule, exact to degree 5.
         let p = |x: f64| 2.0 + x.powi(5) - x.powi(4);
         let (signed, abs) = gauss_3_integrals(&at_nodes(p));
