@@ -171,7 +171,7 @@ pub fn run(args: Args) -> ExitCode {
         return usage(&e);
     }
     let backend = if args.interpret {
-        Backend::Interpreted(Interpreter::new(system))
+        Backend::Interpreted(Box::new(Interpreter::new(system)))
     } else {
         match super::build::simulator_of(&system, &args.file, None, false) {
             Ok(bin) => Backend::Compiled(bin),
@@ -321,7 +321,7 @@ fn check_names(info: &ModelInfo, args: &Args, factors: &[Factor]) -> Result<(), 
 /// cached as for `bgc activity`), or the interpreter in this process.
 enum Backend {
     Compiled(PathBuf),
-    Interpreted(Interpreter),
+    Interpreted(Box<Interpreter>),
 }
 
 /// The evaluator of points through the model: each batch of the search (a refinement
@@ -388,7 +388,7 @@ fn sweep_batch(
         Backend::Interpreted(model) => {
             let mut all: Vec<OsString> = vec!["bgc".into(), "sweep".into()];
             all.extend(words);
-            let code = cli::main_with_args(model, all);
+            let code = cli::main_with_args(model.as_ref(), all);
             (code != ExitCode::SUCCESS).then_some(())
         }
         Backend::Compiled(bin) => {
