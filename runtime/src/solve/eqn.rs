@@ -9,10 +9,14 @@
 //! - [`SparseBackend`] (faer, sparse LU): the compressed Jacobian written into a
 //!   sparse matrix of the model's pattern (diffsol's `FaerSparseMat`, `FaerSparseLU`).
 //!
-//! The output function is the power on every bond, `[|e_b f_b|..., e_b f_b...]` from
-//! [`Model::instrumented`]; diffsol integrates it alongside the state under its own error
-//! control, which gives the activity and the signed work. The integrated outputs do not
-//! feed back into the state equations, so the state Jacobian is unchanged.
+//! For the explicit method the output function is the power on every bond,
+//! `[|e_b f_b|..., e_b f_b...]` from [`Model::instrumented`]; diffsol integrates it
+//! alongside the state under its own error control, which gives the activity and the
+//! signed work (its stages evaluate the right-hand side instrumented, so the power
+//! costs no further model evaluation). The implicit methods have no output function:
+//! `solve` integrates the power over each accepted step itself (see `solve::Quadrature`).
+//! The integrated outputs do not feed back into the state equations, so the state
+//! Jacobian is unchanged.
 
 use std::cell::{Cell, RefCell};
 
@@ -196,9 +200,10 @@ pub(crate) struct ModelEqn<'m, B: Backend> {
     scratch: RefCell<Scratch>,
     pub(crate) counters: Cell<Counters>,
     pub(crate) nonfinite: Cell<Option<NonFinite>>,
-    /// Evaluate the right-hand side with [`Model::instrumented`] and keep the bond
-    /// power: explicit Runge-Kutta asks for the output at every stage right after the
-    /// right-hand side at the same point, so one model evaluation serves both.
+    /// The bond power is diffsol's output, and the right-hand side is evaluated with
+    /// [`Model::instrumented`] to keep it: explicit Runge-Kutta asks for the output at
+    /// every stage right after the right-hand side at the same point, so one model
+    /// evaluation serves both. False: no output (the caller integrates the power).
     rhs_instrumented: bool,
 }
 
@@ -239,6 +244,12 @@ impl<'m, B: Backend> ModelEqn<'m, B> {
             nonfinite: Cell::new(None),
             rhs_instrumented: rhs_instrumented && nb > 0,
         }
+    }
+
+    /// Whether diffsol integrates the bond power itself (its output function); otherwise
+    /// the caller does.
+    pub(crate) fn solver_integrates_power(&self) -> bool {
+        self.rhs_instrumented
     }
 
     fn count(&self, f: impl FnOnce(&mut Counters)) {
@@ -424,7 +435,11 @@ impl<B: Backend> Op for ModelEqn<'_, B> {
         self.n
     }
     fn nout(&self) -> usize {
-        2 * self.nb
+        if self.rhs_instrumented {
+            2 * self.nb
+        } else {
+            0
+        }
     }
     fn nparams(&self) -> usize {
         0
@@ -451,8 +466,9 @@ impl<'m, B: Backend> OdeEquations for ModelEqn<'m, B> {
         None
     }
     fn out(&self) -> Option<Power<'_, 'm, B>> {
-        // Without bonds there is nothing to integrate (and diffsol wants no empty output).
-        (self.nb > 0).then_some(Power(self))
+        // Without bonds there is nothing to integrate (and diffsol wants no empty
+        // output); `rhs_instrumented` is false when there are none.
+        self.rhs_instrumented.then_some(Power(self))
     }
     fn reset(&self) -> Option<Unused<'_, B>> {
         None
