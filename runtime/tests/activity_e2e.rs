@@ -75,6 +75,7 @@ impl Coupled {
             info: ModelInfo {
                 name: "coupled".into(),
                 initial_condition: bgc_runtime::InitialCondition::Given,
+                units: Default::default(),
                 states: states
                     .iter()
                     .map(|&(name, kind, e)| StateInfo {

@@ -15,46 +15,49 @@
 
 use bgc_runtime::beam::fe::{free_free_modes, Density, FeModes, Section, SectionProperties, G};
 use bgc_runtime::beam::{self, FreeFreeBeam};
+use bgc_lang::units::parse_unit;
 use serde_json::{json, Value};
 use std::f64::consts::PI;
 use std::process::ExitCode;
 
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
-    /// Beam length L (m).
-    #[arg(long)]
+    /// Beam length L (m; a unit may follow the number: `5283[mm]`).
+    #[arg(long, value_parser = in_unit("m"))]
     pub length: Option<f64>,
     /// Mass per unit length rhoA (kg/m).
-    #[arg(long = "rhoA", value_name = "KG_PER_M")]
+    #[arg(long = "rhoA", value_name = "KG_PER_M", value_parser = in_unit("kg/m"))]
     pub rho_a: Option<f64>,
     /// Bending stiffness EI (N m^2).
-    #[arg(long = "EI", value_name = "N_M2")]
+    #[arg(long = "EI", value_name = "N_M2", value_parser = in_unit("N*m^2"))]
     pub ei: Option<f64>,
     /// Young's modulus E (N/m^2 = Pa).
-    #[arg(long = "E", value_name = "PA")]
+    #[arg(long = "E", value_name = "PA", value_parser = in_unit("Pa"))]
     pub e: Option<f64>,
-    /// Mass density (kg/m^3).
-    #[arg(long, value_name = "KG_PER_M3")]
+    /// Mass density (kg/m^3). A weight density (`76812.3[N/m^3]`) is refused here:
+    /// divide it by g, or give it as --weight-density.
+    #[arg(long, value_name = "KG_PER_M3", value_parser = in_unit("kg/m^3"))]
     pub density: Option<f64>,
     /// Weight density (N/m^3); divided by g = 9.81 m/s^2.
-    #[arg(long = "weight-density", value_name = "N_PER_M3")]
+    #[arg(long = "weight-density", value_name = "N_PER_M3", value_parser = in_unit("N/m^3"))]
     pub weight_density: Option<f64>,
     /// Box section: outer width, outer height, wall thickness (m).
     #[arg(
         long = "box",
         value_name = "W,H,T",
         value_delimiter = ',',
-        num_args = 1
+        num_args = 1,
+        value_parser = in_unit("m")
     )]
     pub box_section: Option<Vec<f64>>,
     /// Solid rectangular section: width, height (m).
-    #[arg(long = "rect", value_name = "W,H", value_delimiter = ',', num_args = 1)]
+    #[arg(long = "rect", value_name = "W,H", value_delimiter = ',', num_args = 1, value_parser = in_unit("m"))]
     pub rect: Option<Vec<f64>>,
     /// Section area A (m^2), with --inertia.
-    #[arg(long)]
+    #[arg(long, value_parser = in_unit("m^2"))]
     pub area: Option<f64>,
     /// Second moment of area for vertical bending I (m^4), with --area.
-    #[arg(long)]
+    #[arg(long, value_parser = in_unit("m^4"))]
     pub inertia: Option<f64>,
     /// Number of flexible modes to report.
     #[arg(long, default_value_t = 3)]
@@ -63,14 +66,66 @@ pub struct Args {
     #[arg(long, default_value_t = 40)]
     pub elements: usize,
     /// Pitch reference point s_ref (m from the rear end); default L/2.
-    #[arg(long = "s-ref")]
+    #[arg(long = "s-ref", value_parser = in_unit("m"))]
     pub s_ref: Option<f64>,
     /// Points s (m from the rear end) at which to print mode-shape values.
-    #[arg(long, value_delimiter = ',', num_args = 1)]
+    #[arg(long, value_delimiter = ',', num_args = 1, value_parser = in_unit("m"))]
     pub points: Vec<f64>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A number with an optional unit after it (`76812.3[N/m^3]`, `5283 [mm]`, `0.162`),
+/// in SI of `unit`'s dimension: a number without a unit is taken as in `unit`; a unit
+/// of another dimension is refused, and a weight density where a mass density belongs
+/// (or the reverse) is named as such, with the conversion by g.
+fn in_unit(unit: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text: &str| {
+        let text = text.trim();
+        let (number, given) = match text.find('[') {
+            Some(i) => {
+                let Some(u) = text[i + 1..].strip_suffix(']') else {
+                    return Err(format!("`{text}`: a unit is written in brackets after the number, e.g. `7830[kg/m^3]`"));
+                };
+                (text[..i].trim(), Some(u))
+            }
+            None => (text, None),
+        };
+        let value: f64 = number
+            .parse()
+            .map_err(|_| format!("`{number}` is not a number"))?;
+        let expected = parse_unit(unit).map_err(|e| e.message)?;
+        let Some(given) = given else {
+            return Ok(value);
+        };
+        let u = parse_unit(given).map_err(|e| match e.note {
+            Some(n) => format!("{} ({n})", e.message),
+            None => e.message,
+        })?;
+        if u.dim == expected.dim {
+            return Ok(value * u.scale / expected.scale);
+        }
+        let weight = parse_unit("N/m^3").map_err(|e| e.message)?.dim;
+        let mass = parse_unit("kg/m^3").map_err(|e| e.message)?.dim;
+        let si = value * u.scale;
+        if u.dim == weight && expected.dim == mass {
+            return Err(format!(
+                "{value} [{given}] is a weight density (force per volume), but --density is a mass \
+                 density (kg/m^3): divide by g = {G} m/s^2 ({si} N/m^3 / {G} m/s^2 = {} kg/m^3), \
+                 or give it as --weight-density {value}[{given}]",
+                si / G
+            ));
+        }
+        if u.dim == mass && expected.dim == weight {
+            return Err(format!(
+                "{value} [{given}] is a mass density, but --weight-density is a weight density \
+                 (N/m^3): multiply by g = {G} m/s^2 ({} N/m^3), or give it as --density {value}[{given}]",
+                si * G
+            ));
+        }
+        Err(format!("[{given}] is {}, but this option is in {unit} ({})", u.dim, expected.dim))
+    }
 }
 
 /// The largest FE model `bgc beam` solves densely (2 (n + 1) degrees of freedom).

@@ -96,6 +96,7 @@ pub fn info(s: Spec) -> ModelInfo {
     ModelInfo {
         name: s.name.into(),
         initial_condition: bgc_runtime::InitialCondition::Given,
+        units: Default::default(),
         states: s
             .states
             .iter()

@@ -443,6 +443,7 @@ fn build_info(modes: usize) -> ModelInfo {
         name: "beam_vehicle".into(),
         // Model 1 starts at rest with every state zero (no gravity).
         initial_condition: bgc_runtime::InitialCondition::Given,
+        units: Default::default(),
         states,
         parameters: PARAMETERS
             .iter()

@@ -48,6 +48,7 @@ impl Model for Msd {
             ModelInfo {
                 name: "msd".into(),
                 initial_condition: bgc_runtime::InitialCondition::Given,
+                units: Default::default(),
                 states: vec![
                     StateInfo {
                         name: "mass.p".into(),
