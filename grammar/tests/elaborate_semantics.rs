@@ -467,6 +467,7 @@ mod printer_roundtrip {
             groups: vec![],
             tables: vec![],
             initial_equilibrium: false,
+            units_warn: false,
         }
     }
 

@@ -677,6 +677,16 @@ fn column_name(info: &ModelInfo, c: Column) -> &str {
     }
 }
 
+/// The checked unit of a column (`ModelInfo::units`), when the compiler knew it and it
+/// is not dimensionless.
+fn column_unit(info: &ModelInfo, c: Column) -> Option<String> {
+    let units = match c {
+        Column::State(i) => info.units.states.get(i),
+        Column::Output(i) => info.units.outputs.get(i),
+    };
+    units.cloned().flatten().filter(|u| u != "1")
+}
+
 fn write_csv(
     w: &mut dyn Write,
     info: &ModelInfo,
@@ -717,7 +727,7 @@ fn plot_columns(
         .iter()
         .map(|c| crate::plot::Series {
             name: column_name(info, *c).to_string(),
-            unit: None,
+            unit: column_unit(info, *c),
             values: (0..sim.times.len())
                 .map(|s| match c {
                     Column::State(i) => sim.states[s][*i],

@@ -83,8 +83,12 @@ impl System {
     fn format_step(&self, step: &Step, out: &mut String) {
         match step {
             Step::Assign { var, expr, .. } => {
+                let unit = match self.vars[*var].kind {
+                    VarKind::Output(o) => bracketed(self.info.units.outputs.get(o)),
+                    _ => String::new(),
+                };
                 out.push_str(&format!(
-                    "  {} = {}\n",
+                    "  {}{unit} = {}\n",
                     self.var_label(*var),
                     self.format(expr)
                 ));
@@ -113,18 +117,18 @@ impl System {
         }
     }
 
-    /// One assignment a line: parameters with their defaults, hoisted constants, states
+    /// One assignment a line (states and outputs with their checked unit, ` [m]`): parameters with their defaults, hoisted constants, states
     /// with their initial values, then the steps in order and the outputs.
     pub fn display(&self) -> String {
         let mut out = format!("model {}\n", self.info.name);
         if !self.params.is_empty() {
             out.push_str("parameters:\n");
-            for (p, info) in self.params.iter().zip(&self.info.parameters) {
-                let unit = info
-                    .unit
-                    .as_ref()
-                    .map(|u| format!(" [{u}]"))
-                    .unwrap_or_default();
+            for (i, (p, info)) in self.params.iter().zip(&self.info.parameters).enumerate() {
+                // As annotated, else as the dimension check inferred it.
+                let unit = match &info.unit {
+                    Some(u) => format!(" [{u}]"),
+                    None => bracketed(self.info.units.parameters.get(i)),
+                };
                 out.push_str(&format!(
                     "  {} = {}{unit}\n",
                     info.name,
@@ -140,14 +144,15 @@ impl System {
         }
         if !self.states.is_empty() {
             out.push_str("states:\n");
-            for (s, info) in self.states.iter().zip(&self.info.states) {
+            for (i, (s, info)) in self.states.iter().zip(&self.info.states).enumerate() {
                 let energy = s
                     .energy
                     .as_ref()
                     .map(|e| format!(", energy {}", self.format(e)))
                     .unwrap_or_default();
+                let unit = bracketed(self.info.units.states.get(i));
                 out.push_str(&format!(
-                    "  {} ({:?}): initial {}{energy}\n",
+                    "  {}{unit} ({:?}): initial {}{energy}\n",
                     info.name,
                     info.kind,
                     self.format(&s.initial)
@@ -166,4 +171,12 @@ impl System {
         }
         out
     }
+}
+
+/// ` [unit]` for a checked unit, else nothing.
+fn bracketed(unit: Option<&Option<String>>) -> String {
+    unit.cloned()
+        .flatten()
+        .map(|u| format!(" [{u}]"))
+        .unwrap_or_default()
 }

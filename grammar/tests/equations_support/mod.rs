@@ -87,6 +87,7 @@ impl Builder {
                 groups: vec![],
                 tables: vec![],
                 initial_equilibrium: false,
+                units_warn: false,
             },
             next: 0,
         }
@@ -202,6 +203,7 @@ impl Builder {
             name: name.into(),
             xs: points.iter().map(|p| p.0).collect(),
             ys: points.iter().map(|p| p.1).collect(),
+            unit: None,
             span,
         });
         self.g.tables.len() - 1
