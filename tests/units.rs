@@ -5,7 +5,14 @@ mod common;
 use common::{bgc, text};
 
 const RAIL: [&str; 8] = [
-    "beam", "--length", "5.283", "--E", "200e9[Pa]", "--box", "0.162,0.2604,0.0508", "--json",
+    "beam",
+    "--length",
+    "5.283",
+    "--E",
+    "200e9[Pa]",
+    "--box",
+    "0.162,0.2604,0.0508",
+    "--json",
 ];
 
 fn first_flexible_hz(density: &[&str]) -> f64 {
@@ -28,7 +35,10 @@ fn the_rail_with_a_weight_density_as_mass_density_is_refused() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(err.contains("is a weight density"), "{err}");
-    assert!(err.contains("--density is a mass density (kg/m^3)"), "{err}");
+    assert!(
+        err.contains("--density is a mass density (kg/m^3)"),
+        "{err}"
+    );
     assert!(err.contains("divide by g = 9.81 m/s^2"), "{err}");
     assert!(err.contains("= 7830 kg/m^3"), "{err}");
 
@@ -57,7 +67,9 @@ fn the_rail_with_a_weight_density_as_mass_density_is_refused() {
         assert_eq!(out.status.code(), Some(2));
         assert!(text(&out.stderr).contains(says), "{}", text(&out.stderr));
     }
-    let out = bgc(&["beam", "--length", "5283[mm]", "--rhoA", "255.516", "--EI", "5.519e5", "--json"]);
+    let out = bgc(&[
+        "beam", "--length", "5283[mm]", "--rhoA", "255.516", "--EI", "5.519e5", "--json",
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     assert!((v["modes"][2]["analytic"]["hz"].as_f64().unwrap() - 5.93).abs() < 0.005);
 }
@@ -71,5 +83,8 @@ fn units_warn_lets_a_model_under_construction_through() {
     let warn = bgc(&["--units", "warn", "check", model]);
     assert!(warn.status.success(), "{}", text(&warn.stderr));
     let all = text(&warn.stderr) + &text(&warn.stdout);
-    assert!(all.contains("warning: `r` is m but the modulus of TF `wheel`"), "{all}");
+    assert!(
+        all.contains("warning: `r` is m but the modulus of TF `wheel`"),
+        "{all}"
+    );
 }

@@ -1,13 +1,17 @@
 //! The front end as one call: read a `.bg` file (and its imports and tables),
 //! elaborate, assign causality and derive the causal equations.
 //!
+//! The units check runs under [`UnitsPolicy::process_default`] (`bgc --units`),
+//! relaxed by a model's own `units warn;`; its dimensions fill the system's
+//! `ModelInfo::units`.
+//!
 //! Every user of the language (the code generator, the build-script API, `bgc check`,
 //! `bgc equations`, `bgc simulate --interpret`) runs the pipeline through here, so the
 //! stages are chained, and their diagnostics gathered and rendered, in one place.
 //!
 //! Guarantees:
-//! - [`front_end`] runs the stages in order and stops after the first stage with an
-//!   error; [`FrontEnd::diagnostics`] holds every diagnostic of the stages that ran,
+//! - [`front_end`] runs the stages in order (parse and elaborate, the units check,
+//!   causality and equations) and stops after the first stage with an error; [`FrontEnd::diagnostics`] holds every diagnostic of the stages that ran,
 //!   and a graph or system is there only when no stage found an error.
 //! - [`FrontEnd::files`] lists every file read, whether or not the model compiled: what
 //!   a build script must watch.
@@ -76,12 +80,10 @@ pub fn front_end(path: &Path, consts: &[(String, f64)], until: Until) -> FrontEn
         (Some(g), Some(dims), Until::System) => {
             let (system, more) = derive(g);
             diagnostics.extend(more);
-            system
-                .filter(|_| !has_errors(&diagnostics))
-                .map(|mut s| {
-                    crate::units::annotate(&mut s.info, g, dims);
-                    s
-                })
+            system.filter(|_| !has_errors(&diagnostics)).map(|mut s| {
+                crate::units::annotate(&mut s.info, g, dims);
+                s
+            })
         }
         _ => None,
     };

@@ -7,6 +7,7 @@
 //! 1. [`parse`]: text -> syntax tree with spans (pest).
 //! 2. [`elaborate`]: syntax trees -> one flat [`elaborate::Graph`] (submodels,
 //!    imports, loops, beams, parameters, groups, tables).
+//! 2b. [`units`]: graph -> checked dimensions of every quantity (unit errors).
 //! 3. [`causality`]: graph -> causal strokes on every bond (SCAP).
 //! 4. [`equations`]: graph + causality -> [`equations::System`], ordered assignments.
 //! 5. [`interpret`]: evaluates a `System` directly; implements `bgc_runtime::Model`.

@@ -558,8 +558,17 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
                 .zip(&t.ys)
                 .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                 .collect();
-        let unit = t.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default();
-        let _ = writeln!(body, "    table {} = [{}]{unit};", n.tables[i], pts.join(", "));
+        let unit = t
+            .unit
+            .as_ref()
+            .map(|u| format!(" [{u}]"))
+            .unwrap_or_default();
+        let _ = writeln!(
+            body,
+            "    table {} = [{}]{unit};",
+            n.tables[i],
+            pts.join(", ")
+        );
     }
     for (i, el) in g.elements.iter().enumerate() {
         let law = match &el.law {

@@ -28,16 +28,28 @@ fn unit_errors_are_reported_at_the_expression() {
         let out = front_end(&path, &[], Until::System);
         let rendered = out.rendered();
         assert!(out.has_errors(), "{} has no errors", path.display());
-        assert!(out.system.is_none(), "{}: a system despite errors", path.display());
+        assert!(
+            out.system.is_none(),
+            "{}: a system despite errors",
+            path.display()
+        );
         let text = std::fs::read_to_string(&path).unwrap();
         let expected: Vec<&str> = text
             .lines()
             .take_while(|l| l.starts_with("//"))
             .filter_map(|l| l.strip_prefix("// expect: "))
             .collect();
-        assert!(!expected.is_empty(), "{}: no `// expect:` line", path.display());
+        assert!(
+            !expected.is_empty(),
+            "{}: no `// expect:` line",
+            path.display()
+        );
         for e in expected {
-            assert!(rendered.contains(e), "{}: expected `{e}`, got:\n{rendered}", path.display());
+            assert!(
+                rendered.contains(e),
+                "{}: expected `{e}`, got:\n{rendered}",
+                path.display()
+            );
         }
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         insta::assert_snapshot!(format!("units_{name}"), rendered);
@@ -70,13 +82,23 @@ fn every_bundled_model_checks_clean() {
         for (n, line) in text.lines().enumerate() {
             let code = line.split("//").next().unwrap_or("");
             if code.trim_start().starts_with("param ") {
-                assert!(code.contains(" ["), "{}:{}: a parameter without a unit: {line}", path.display(), n + 1);
+                assert!(
+                    code.contains(" ["),
+                    "{}:{}: a parameter without a unit: {line}",
+                    path.display(),
+                    n + 1
+                );
             }
         }
         let out = front_end(&path, &[], Until::Graph);
         if let (Some(g), Some(d)) = (&out.graph, &out.dimensions) {
             for (p, dim) in g.params.iter().zip(&d.params) {
-                assert!(dim.is_some(), "{}: `{}` has no checked dimension", path.display(), p.name);
+                assert!(
+                    dim.is_some(),
+                    "{}: `{}` has no checked dimension",
+                    path.display(),
+                    p.name
+                );
             }
         }
     }
@@ -92,7 +114,12 @@ fn checked_units_reach_the_model_info() {
     };
     assert_eq!(state("spring.q").as_deref(), Some("m"));
     assert_eq!(state("mass.p").as_deref(), Some("N·s"));
-    let outputs: Vec<_> = info.outputs.iter().cloned().zip(info.units.outputs.iter().cloned()).collect();
+    let outputs: Vec<_> = info
+        .outputs
+        .iter()
+        .cloned()
+        .zip(info.units.outputs.iter().cloned())
+        .collect();
     assert_eq!(
         outputs,
         vec![
@@ -105,7 +132,12 @@ fn checked_units_reach_the_model_info() {
     // The domains fall out: electrical (V, A) in the RLC circuit.
     let out = front_end(std::path::Path::new("../models/rlc.bg"), &[], Until::System);
     let info = &out.system.expect("rlc compiles").info;
-    let units: Vec<_> = info.units.outputs.iter().map(|u| u.clone().unwrap_or_default()).collect();
+    let units: Vec<_> = info
+        .units
+        .outputs
+        .iter()
+        .map(|u| u.clone().unwrap_or_default())
+        .collect();
     assert_eq!(units, ["A", "V", "C"]);
 }
 
@@ -115,10 +147,22 @@ fn units_warn_makes_contradictions_warnings() {
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string("tests/units/tf_mismatch.bg").unwrap();
     let path = dir.join("tf_mismatch_warn.bg");
-    std::fs::write(&path, text.replace("model wheel_drive {", "model wheel_drive {\n    units warn;")).unwrap();
+    std::fs::write(
+        &path,
+        text.replace(
+            "model wheel_drive {",
+            "model wheel_drive {\n    units warn;",
+        ),
+    )
+    .unwrap();
     let out = front_end(&path, &[], Until::System);
     assert!(!out.has_errors(), "{}", out.rendered());
     assert!(out.system.is_some());
-    assert!(out.rendered().contains("warning: `r` is m but the modulus of TF `wheel`"), "{}", out.rendered());
+    assert!(
+        out.rendered()
+            .contains("warning: `r` is m but the modulus of TF `wheel`"),
+        "{}",
+        out.rendered()
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

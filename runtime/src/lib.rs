@@ -49,7 +49,7 @@ pub mod suggest;
 pub mod sweep;
 
 pub use model::{
-    BondInfo, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model, ModelInfo, QuantityUnits,
-    ParameterInfo, SignalSource, StateInfo, StateKind,
+    BondInfo, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model, ModelInfo,
+    ParameterInfo, QuantityUnits, SignalSource, StateInfo, StateKind,
 };
 pub use scalar::{Dual, Scalar};

@@ -13,9 +13,9 @@
 //! (e.g. `--rhoA` given, `EI` from `--E` and the section) but no quantity may be given
 //! twice.
 
+use bgc_lang::units::parse_unit;
 use bgc_runtime::beam::fe::{free_free_modes, Density, FeModes, Section, SectionProperties, G};
 use bgc_runtime::beam::{self, FreeFreeBeam};
-use bgc_lang::units::parse_unit;
 use serde_json::{json, Value};
 use std::f64::consts::PI;
 use std::process::ExitCode;
@@ -80,7 +80,9 @@ pub struct Args {
 /// in SI of `unit`'s dimension: a number without a unit is taken as in `unit`; a unit
 /// of another dimension is refused, and a weight density where a mass density belongs
 /// (or the reverse) is named as such, with the conversion by g.
-fn in_unit(unit: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+fn in_unit(
+    unit: &'static str,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
     move |text: &str| {
         let text = text.trim();
         let (number, given) = match text.find('[') {
@@ -124,7 +126,10 @@ fn in_unit(unit: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone +
                 si * G
             ));
         }
-        Err(format!("[{given}] is {}, but this option is in {unit} ({})", u.dim, expected.dim))
+        Err(format!(
+            "[{given}] is {}, but this option is in {unit} ({})",
+            u.dim, expected.dim
+        ))
     }
 }
 

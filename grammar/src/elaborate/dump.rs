@@ -167,7 +167,11 @@ pub fn dump(g: &Graph) -> String {
                     .zip(&t.ys)
                     .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                     .collect();
-            let unit = t.unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default();
+            let unit = t
+                .unit
+                .as_ref()
+                .map(|u| format!(" [{u}]"))
+                .unwrap_or_default();
             let _ = writeln!(s, "  {} = [{}]{unit}", t.name, rows.join(", "));
         }
     }

@@ -268,7 +268,10 @@ mod tests {
         assert_eq!(Dim::NONE.to_string(), "1");
         assert_eq!(Dim::of(1, 2, -3, 0).to_string(), "W");
         assert_eq!(Dim::of(1, 2, -3, -1).to_string(), "V");
-        assert_eq!(Dim::of(0, 1, 0, 0).pow(Rat::new(1, 2)).to_string(), "m^(1/2)");
+        assert_eq!(
+            Dim::of(0, 1, 0, 0).pow(Rat::new(1, 2)).to_string(),
+            "m^(1/2)"
+        );
     }
 
     #[test]

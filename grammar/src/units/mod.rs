@@ -191,7 +191,15 @@ impl<'g> Checker<'g> {
         }
     }
 
-    fn require(&mut self, lhs: Form, rhs: Form, lhs_text: String, rhs_text: String, span: Span, rank: u8) {
+    fn require(
+        &mut self,
+        lhs: Form,
+        rhs: Form,
+        lhs_text: String,
+        rhs_text: String,
+        span: Span,
+        rank: u8,
+    ) {
         self.checks.push(Check {
             lhs,
             rhs,
@@ -205,13 +213,27 @@ impl<'g> Checker<'g> {
     /// Two operands that must agree (`a + b`, `min(a, b)`, `a < b`).
     fn same(&mut self, a: &GExpr, fa: &Form, b: &GExpr, fb: &Form, ctx: Ctx) {
         let (ta, tb) = (self.text(a, ctx), self.text(b, ctx));
-        self.require(fa.clone(), fb.clone(), format!("`{ta}`"), format!("`{tb}`"), ctx.span, INNER);
+        self.require(
+            fa.clone(),
+            fb.clone(),
+            format!("`{ta}`"),
+            format!("`{tb}`"),
+            ctx.span,
+            INNER,
+        );
     }
 
     /// `why`: what must be dimensionless, e.g. "the argument of `sin`".
     fn dimensionless(&mut self, a: &GExpr, fa: Form, why: &str, ctx: Ctx) {
         let t = self.text(a, ctx);
-        self.require(fa, Form::default(), format!("`{t}`"), format!("{why}{DIMENSIONLESS}"), ctx.span, INNER);
+        self.require(
+            fa,
+            Form::default(),
+            format!("`{t}`"),
+            format!("{why}{DIMENSIONLESS}"),
+            ctx.span,
+            INNER,
+        );
     }
 
     fn form(&mut self, e: &GExpr, ctx: Ctx) -> Form {
@@ -236,22 +258,18 @@ impl<'g> Checker<'g> {
                 self.power(a, fa, b, ctx)
             }
             Expr::Bin(op, a, b) => {
-                {
-                    {
-                        let fa = self.form(a, ctx);
-                        let fb = self.form(b, ctx);
-                        match op {
-                            BinOp::Add | BinOp::Sub => {
-                                self.same(a, &fa, b, &fb, ctx);
-                                fa
-                            }
-                            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => {
-                                self.same(a, &fa, b, &fb, ctx);
-                                Form::default()
-                            }
-                            _ => Form::default(),
-                        }
+                let fa = self.form(a, ctx);
+                let fb = self.form(b, ctx);
+                match op {
+                    BinOp::Add | BinOp::Sub => {
+                        self.same(a, &fa, b, &fb, ctx);
+                        fa
                     }
+                    BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => {
+                        self.same(a, &fa, b, &fb, ctx);
+                        Form::default()
+                    }
+                    _ => Form::default(),
                 }
             }
             Expr::Call(f, args) => self.call(*f, args, ctx),
@@ -305,8 +323,16 @@ impl<'g> Checker<'g> {
     fn call(&mut self, f: Func, args: &[GExpr], ctx: Ctx) -> Form {
         let transcendental = !matches!(
             f,
-            Func::Sqrt | Func::Abs | Func::Floor | Func::Ceil | Func::Sign | Func::Min | Func::Max
-                | Func::Atan2 | Func::Pow | Func::BeamShape
+            Func::Sqrt
+                | Func::Abs
+                | Func::Floor
+                | Func::Ceil
+                | Func::Sign
+                | Func::Min
+                | Func::Max
+                | Func::Atan2
+                | Func::Pow
+                | Func::BeamShape
         );
         let inner = Ctx {
             loose: ctx.loose || transcendental,
@@ -317,8 +343,19 @@ impl<'g> Checker<'g> {
             return Form::default();
         };
         match f {
-            Func::Sin | Func::Cos | Func::Tan | Func::Sinh | Func::Cosh | Func::Tanh | Func::Exp
-            | Func::Ln | Func::Log10 | Func::Asin | Func::Acos | Func::Atan | Func::Sat => {
+            Func::Sin
+            | Func::Cos
+            | Func::Tan
+            | Func::Sinh
+            | Func::Cosh
+            | Func::Tanh
+            | Func::Exp
+            | Func::Ln
+            | Func::Log10
+            | Func::Asin
+            | Func::Acos
+            | Func::Atan
+            | Func::Sat => {
                 let why = format!("the argument of `{}`", f.name());
                 self.dimensionless(a, fa, &why, ctx);
                 Form::default()
@@ -378,9 +415,15 @@ impl<'g> Checker<'g> {
             Quantity::Flow(b) => self.flow_of(&self.efforts[b.0]),
             Quantity::State(el) => self.state_of(el.0),
             Quantity::Integral(i) => self.integrals[i.0].clone(),
-            Quantity::OwnEffort(k) => own_bond(*k).map_or_else(Form::default, |b| self.efforts[b].clone()),
-            Quantity::OwnFlow(k) => own_bond(*k).map_or_else(Form::default, |b| self.flow_of(&self.efforts[b])),
-            Quantity::OwnState => ctx.element.map_or_else(Form::default, |el| self.state_of(el)),
+            Quantity::OwnEffort(k) => {
+                own_bond(*k).map_or_else(Form::default, |b| self.efforts[b].clone())
+            }
+            Quantity::OwnFlow(k) => {
+                own_bond(*k).map_or_else(Form::default, |b| self.flow_of(&self.efforts[b]))
+            }
+            Quantity::OwnState => ctx
+                .element
+                .map_or_else(Form::default, |el| self.state_of(el)),
         }
     }
 }
@@ -411,7 +454,10 @@ fn unit_span(sources: &Sources, span: Span, unit: &str) -> Span {
     let Some(file) = sources.files.get(span.file.0 as usize) else {
         return span;
     };
-    let decl = file.text.get(span.start as usize..span.end as usize).unwrap_or("");
+    let decl = file
+        .text
+        .get(span.start as usize..span.end as usize)
+        .unwrap_or("");
     match decl.rfind(unit) {
         Some(i) if !unit.is_empty() => {
             let start = span.start as usize + i;
@@ -422,12 +468,22 @@ fn unit_span(sources: &Sources, span: Span, unit: &str) -> Span {
 }
 
 /// The diagnostic for a unit that does not parse.
-fn unit_diagnostic(sources: &Sources, span: Span, unit: &str, e: &UnitError, policy: UnitsPolicy) -> Diagnostic {
+fn unit_diagnostic(
+    sources: &Sources,
+    span: Span,
+    unit: &str,
+    e: &UnitError,
+    policy: UnitsPolicy,
+) -> Diagnostic {
     let at = unit_span(sources, span, unit);
     let at = if at == span {
         span
     } else {
-        Span::new(at.file, at.start as usize + e.start, at.start as usize + e.end.max(e.start + 1))
+        Span::new(
+            at.file,
+            at.start as usize + e.start,
+            at.start as usize + e.end.max(e.start + 1),
+        )
     };
     let mut d = match policy {
         UnitsPolicy::Strict => Diagnostic::error(e.message.clone(), at, "in this unit"),
@@ -449,7 +505,11 @@ fn show(f: &Form) -> String {
 /// Checks the dimensions of `g` (see the module doc); `sources` locates unit texts.
 /// `policy` is the caller's; the model's own `units warn;` relaxes it.
 pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, Vec<Diagnostic>) {
-    let policy = if g.units_warn { UnitsPolicy::Warn } else { policy };
+    let policy = if g.units_warn {
+        UnitsPolicy::Warn
+    } else {
+        policy
+    };
     let mut c = Checker {
         g,
         unknowns: 0,
@@ -468,12 +528,14 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
         let form = match annotated {
             Some((_, Ok(u))) => fixed(u.dim),
             Some((text, Err(ref e))) => {
-                c.diags.push(unit_diagnostic(sources, p.span, text, e, policy));
+                c.diags
+                    .push(unit_diagnostic(sources, p.span, text, e, policy));
                 c.fresh()
             }
             None => c.fresh(),
         };
-        c.param_annotated.push(matches!(annotated, Some((_, Ok(_)))));
+        c.param_annotated
+            .push(matches!(annotated, Some((_, Ok(_)))));
         c.params.push(form);
     }
     for _ in &g.bonds {
@@ -489,7 +551,8 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
         let pair = match columns {
             Some((_, Ok((x, y)))) => (fixed(x.dim), fixed(y.dim)),
             Some((text, Err(e))) => {
-                c.diags.push(unit_diagnostic(sources, t.span, text, &e, policy));
+                c.diags
+                    .push(unit_diagnostic(sources, t.span, text, &e, policy));
                 (c.fresh(), c.fresh())
             }
             None => (c.fresh(), c.fresh()),
@@ -529,7 +592,14 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
         if !matches!(it.initial, Expr::Num(_)) {
             let fi = c.form(&it.initial, ctx);
             let text = expr_string(g, &it.initial);
-            c.require(fi, me, format!("`{text}`"), format!("the integral `{}`", it.name), it.span, LATE);
+            c.require(
+                fi,
+                me,
+                format!("`{text}`"),
+                format!("the integral `{}`", it.name),
+                it.span,
+                LATE,
+            );
         }
     }
     for (i, el) in g.elements.iter().enumerate() {
@@ -545,7 +615,14 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
             let fi = c.form(init, ctx);
             let text = expr_string(g, init);
             let state = c.state_of(i);
-            c.require(fi, state, format!("`{text}`"), format!("the initial state of `{}`", el.name), el.span, LATE);
+            c.require(
+                fi,
+                state,
+                format!("`{text}`"),
+                format!("the initial state of `{}`", el.name),
+                el.span,
+                LATE,
+            );
         }
     }
     let outputs: Vec<Form> = g
@@ -661,7 +738,9 @@ impl Checker<'_> {
             let f = self.form(&p.default, ctx);
             let text = expr_string(self.g, &p.default);
             let what = match &p.unit {
-                Some(u) if self.param_annotated[i] => format!("parameter `{}`, declared [{u}],", p.name),
+                Some(u) if self.param_annotated[i] => {
+                    format!("parameter `{}`, declared [{u}],", p.name)
+                }
                 _ => format!("parameter `{}`", p.name),
             };
             let me = self.params[i].clone();
@@ -679,8 +758,18 @@ impl Checker<'_> {
             }
             let (l, r) = (solver.reduce(&c.lhs), solver.reduce(&c.rhs));
             let message = match c.rhs_text.strip_suffix(DIMENSIONLESS) {
-                Some(what) => format!("{} is {} but {what} must be dimensionless", c.lhs_text, show(&l)),
-                None => format!("{} is {} but {} is {}", c.lhs_text, show(&l), c.rhs_text, show(&r)),
+                Some(what) => format!(
+                    "{} is {} but {what} must be dimensionless",
+                    c.lhs_text,
+                    show(&l)
+                ),
+                None => format!(
+                    "{} is {} but {} is {}",
+                    c.lhs_text,
+                    show(&l),
+                    c.rhs_text,
+                    show(&r)
+                ),
             };
             let label = "dimensions do not match";
             self.diags.push(match self.policy {
@@ -693,11 +782,16 @@ impl Checker<'_> {
             if !self.param_annotated[i] && p.unit.is_none() && dim(&self.params[i]).is_none() {
                 self.diags.push(
                     Diagnostic::warning(
-                        format!("parameter `{}` has no unit, and the model does not fix its dimension", p.name),
+                        format!(
+                            "parameter `{}` has no unit, and the model does not fix its dimension",
+                            p.name
+                        ),
                         p.span,
                         "no unit",
                     )
-                    .with_note("write its unit after the value, e.g. `[N/m]`, or `[1]` for a ratio"),
+                    .with_note(
+                        "write its unit after the value, e.g. `[N/m]`, or `[1]` for a ratio",
+                    ),
                 );
             }
         }

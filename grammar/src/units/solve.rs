@@ -123,7 +123,8 @@ mod tests {
         s.equate(&Form::var(1), &Form::known(m)).unwrap();
         assert_eq!(s.reduce(&Form::var(0)).dim(), Some(n));
         // x2^2 = x0  =>  x2 = N^(1/2).
-        s.equate(&Form::var(2).pow(Rat::int(2)), &Form::var(0)).unwrap();
+        s.equate(&Form::var(2).pow(Rat::int(2)), &Form::var(0))
+            .unwrap();
         assert_eq!(s.reduce(&Form::var(2)).dim(), Some(n.pow(Rat::new(1, 2))));
         // x0 = m contradicts: the residue is N/m.
         let e = s.equate(&Form::var(0), &Form::known(m)).unwrap_err();

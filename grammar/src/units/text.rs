@@ -58,7 +58,12 @@ const UNITS: &[(&str, [i8; 7], f64, bool)] = &[
     ("sr", [0; 7], 1.0, false),
     ("deg", [0; 7], std::f64::consts::PI / 180.0, false),
     ("rev", [0; 7], 2.0 * std::f64::consts::PI, false),
-    ("rpm", [0, 0, -1, 0, 0, 0, 0], 2.0 * std::f64::consts::PI / 60.0, false),
+    (
+        "rpm",
+        [0, 0, -1, 0, 0, 0, 0],
+        2.0 * std::f64::consts::PI / 60.0,
+        false,
+    ),
     ("min", [0, 0, 1, 0, 0, 0, 0], 60.0, false),
     ("h", [0, 0, 1, 0, 0, 0, 0], 3600.0, false),
     ("L", [0, 3, 0, 0, 0, 0, 0], 1e-3, true),
@@ -238,11 +243,7 @@ impl Parser<'_> {
             }
             Some(c) => {
                 let end = start + c.len_utf8();
-                return Err(self.err(
-                    format!("expected a unit name, found `{c}`"),
-                    start,
-                    end,
-                ));
+                return Err(self.err(format!("expected a unit name, found `{c}`"), start, end));
             }
             None => return Err(self.err("a unit is missing after the operator", start, start)),
         };
@@ -292,7 +293,9 @@ impl Parser<'_> {
                 let Some(d) = numeral(self) else {
                     return Err(bad(self));
                 };
-                let d = Rat::from_f64(d).filter(|d| !d.is_zero()).ok_or_else(|| bad(self))?;
+                let d = Rat::from_f64(d)
+                    .filter(|d| !d.is_zero())
+                    .ok_or_else(|| bad(self))?;
                 k = k * d.recip();
             }
             if self.peek() != Some(')') {
@@ -327,7 +330,11 @@ pub fn parse_unit(text: &str) -> Result<Unit, UnitError> {
     p.skip_spaces();
     if p.pos < trimmed.len() {
         let c = trimmed[p.pos..].chars().next().unwrap_or(' ');
-        let e = p.err(format!("unexpected `{c}` in a unit"), p.pos, p.pos + c.len_utf8());
+        let e = p.err(
+            format!("unexpected `{c}` in a unit"),
+            p.pos,
+            p.pos + c.len_utf8(),
+        );
         return Err(shift(e));
     }
     Ok(u)
@@ -374,7 +381,10 @@ mod tests {
     #[test]
     fn unknown_names_are_located_and_suggested() {
         let e = parse_unit("N/mm2x").unwrap_err();
-        assert!(e.message.contains("`mm`") || e.message.contains("unexpected"), "{e:?}");
+        assert!(
+            e.message.contains("`mm`") || e.message.contains("unexpected"),
+            "{e:?}"
+        );
         let e = parse_unit(" kg*Nwt").unwrap_err();
         assert_eq!(e.message, "unknown unit `Nwt`");
         assert_eq!((e.start, e.end), (4, 7));
