@@ -22,8 +22,8 @@ struct Cli {
     /// What a dimensional contradiction or an unknown unit is: `strict` (an error,
     /// the default) or `warn` (a warning, for a model under construction; a model can
     /// also say `units warn;`). Applies to every command that reads a model.
-    #[arg(long, global = true, value_enum, default_value_t = UnitsArg::Strict)]
-    units: UnitsArg,
+    #[arg(long = "unit-check", global = true, value_enum, default_value_t = UnitsArg::Strict)]
+    unit_check: UnitsArg,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -125,7 +125,7 @@ fn main() -> ExitCode {
     bgc_lang::elaborate::ReadPolicy::set_process_default(bgc_lang::elaborate::ReadPolicy {
         confine: cli.confine,
     });
-    bgc_lang::units::UnitsPolicy::set_process_default(match cli.units {
+    bgc_lang::units::UnitsPolicy::set_process_default(match cli.unit_check {
         UnitsArg::Strict => bgc_lang::units::UnitsPolicy::Strict,
         UnitsArg::Warn => bgc_lang::units::UnitsPolicy::Warn,
     });

@@ -1,5 +1,5 @@
 //! Units on the command line: `bgc beam` numbers with units (the thesis rail's weight
-//! density refused as a mass density), `bgc --units warn`, and units in the outputs.
+//! density refused as a mass density), `bgc --unit-check warn`, and units in the outputs.
 
 mod common;
 use common::{bgc, text};
@@ -80,7 +80,7 @@ fn units_warn_lets_a_model_under_construction_through() {
     let strict = bgc(&["check", model]);
     assert_eq!(strict.status.code(), Some(1));
     assert!(text(&strict.stderr).contains("error: `r` is m but the modulus of TF `wheel`"));
-    let warn = bgc(&["--units", "warn", "check", model]);
+    let warn = bgc(&["--unit-check", "warn", "check", model]);
     assert!(warn.status.success(), "{}", text(&warn.stderr));
     let all = text(&warn.stderr) + &text(&warn.stdout);
     assert!(

@@ -1,7 +1,7 @@
 //! The front end as one call: read a `.bg` file (and its imports and tables),
 //! elaborate, assign causality and derive the causal equations.
 //!
-//! The units check runs under [`UnitsPolicy::process_default`] (`bgc --units`),
+//! The units check runs under [`UnitsPolicy::process_default`] (`bgc --unit-check`),
 //! relaxed by a model's own `units warn;`; its dimensions fill the system's
 //! `ModelInfo::units`.
 //!

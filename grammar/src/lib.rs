@@ -7,10 +7,11 @@
 //! 1. [`parse`]: text -> syntax tree with spans (pest).
 //! 2. [`elaborate`]: syntax trees -> one flat [`elaborate::Graph`] (submodels,
 //!    imports, loops, beams, parameters, groups, tables).
-//! 2b. [`units`]: graph -> checked dimensions of every quantity (unit errors).
 //! 3. [`causality`]: graph -> causal strokes on every bond (SCAP).
 //! 4. [`equations`]: graph + causality -> [`equations::System`], ordered assignments.
 //! 5. [`interpret`]: evaluates a `System` directly; implements `bgc_runtime::Model`.
+//!
+//! Between 2 and 3, [`units`] checks the graph's dimensions (unit errors).
 //!
 //! [`diagnostic`], [`expr`] (with the meaning of every operator,
 //! [`expr::semantics`]) and [`ident`] (the one identifier sanitiser) are shared by all

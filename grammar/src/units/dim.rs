@@ -155,6 +155,8 @@ impl Dim {
     }
 }
 
+// Dimensions multiply by adding exponents.
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl Mul for Dim {
     type Output = Dim;
     fn mul(self, o: Dim) -> Dim {
@@ -165,6 +167,7 @@ impl Mul for Dim {
         d
     }
 }
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl std::ops::Div for Dim {
     type Output = Dim;
     fn div(self, o: Dim) -> Dim {

@@ -51,14 +51,14 @@ pub enum UnitsPolicy {
     /// An error: the model does not compile (the default).
     #[default]
     Strict,
-    /// A warning: for a model under construction (`bgc --units warn`).
+    /// A warning: for a model under construction (`bgc --unit-check warn`).
     Warn,
 }
 
 static WARN_BY_DEFAULT: AtomicBool = AtomicBool::new(false);
 
 impl UnitsPolicy {
-    /// The policy of this process (`bgc --units warn` sets it before any command).
+    /// The policy of this process (`bgc --unit-check warn` sets it before any command).
     pub fn process_default() -> UnitsPolicy {
         if WARN_BY_DEFAULT.load(Ordering::Relaxed) {
             UnitsPolicy::Warn

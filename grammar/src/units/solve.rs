@@ -90,10 +90,10 @@ impl Solver {
 
     /// Accepts `a = b`, or returns `a / b` reduced (a known, non-trivial dimension)
     /// when the equations so far contradict it.
-    pub fn equate(&mut self, a: &Form, b: &Form) -> Result<(), Form> {
+    pub fn equate(&mut self, a: &Form, b: &Form) -> Result<(), Dim> {
         let r = self.reduce(&a.div(b));
         let Some(&(v, k)) = r.terms.last() else {
-            return if r.c.is_none() { Ok(()) } else { Err(r) };
+            return if r.c.is_none() { Ok(()) } else { Err(r.c) };
         };
         // r = 0 (exponent space): x_v = -(r - k x_v) / k.
         let rest = r.mul_pow(&Form::var(v), -k);
@@ -128,7 +128,7 @@ mod tests {
         assert_eq!(s.reduce(&Form::var(2)).dim(), Some(n.pow(Rat::new(1, 2))));
         // x0 = m contradicts: the residue is N/m.
         let e = s.equate(&Form::var(0), &Form::known(m)).unwrap_err();
-        assert_eq!(e.dim(), Some(n / m));
+        assert_eq!(e, n / m);
         // A free unknown stays free.
         assert_eq!(s.reduce(&Form::var(7)).dim(), None);
     }
