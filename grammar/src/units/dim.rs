@@ -224,13 +224,17 @@ fn base_text(d: &Dim) -> (String, u32) {
 }
 
 impl fmt::Display for Dim {
-    /// The shortest of: base units only, or one named unit (N, Pa, W, V, ...) to the
+    /// The shortest of: base units only, or one named unit (holding all the mass) (N, Pa, W, V, ...) to the
     /// power ±1 times base units: `N`, `N·m`, `N·s/m`, `m^3/s`, `kg/m^3`, `1`.
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         let (mut best, mut best_cost) = base_text(self);
         for (name, e) in NAMED {
             let named = Dim::of(e[0], e[1], e[2], e[3]);
             for (k, rest) in [(1, *self / named), (-1, *self * named)] {
+                // The named unit takes all the mass (`m/s^2`, not `N/kg`).
+                if !rest.0[0].is_zero() {
+                    continue;
+                }
                 let (rt, rc) = base_text(&rest);
                 let cost = rc + 1;
                 if cost >= best_cost {
@@ -262,7 +266,7 @@ mod tests {
     fn dimensions_print_in_their_usual_names() {
         assert_eq!(Dim::of(1, 1, -2, 0).to_string(), "N");
         assert_eq!(Dim::of(1, 2, -2, 0).to_string(), "N·m");
-        assert_eq!(Dim::of(1, 0, -1, 0).to_string(), "N·s/m");
+        assert_eq!(Dim::of(1, 0, -1, 0).to_string(), "kg/s");
         assert_eq!(Dim::of(0, 1, -1, 0).to_string(), "m/s");
         assert_eq!(Dim::of(0, 3, -1, 0).to_string(), "m^3/s");
         assert_eq!(Dim::of(1, -3, 0, 0).to_string(), "kg/m^3");

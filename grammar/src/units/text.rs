@@ -351,8 +351,8 @@ mod tests {
     #[test]
     fn parses_products_quotients_powers_and_prefixes() {
         assert_eq!(dim("N/m"), "N/m");
-        assert_eq!(dim("N*s/m"), "N·s/m");
-        assert_eq!(dim("N.s/m"), "N·s/m");
+        assert_eq!(dim("N*s/m"), "kg/s");
+        assert_eq!(dim("N.s/m"), "kg/s");
         assert_eq!(dim("kg*m^2"), "kg·m^2");
         assert_eq!(dim("1/m^2"), "1/m^2");
         assert_eq!(dim("m/s/s"), "m/s^2");
@@ -360,7 +360,7 @@ mod tests {
         assert_eq!(dim("m^0.5"), "m^(1/2)");
         assert_eq!(dim("rad/s"), "1/s");
         assert_eq!(dim("kg/m^3"), "kg/m^3");
-        assert_eq!(dim("N/m^3"), "N/m^3");
+        assert_eq!(dim("N/m^3"), "Pa/m");
         assert_eq!(dim("ohm"), "Ohm");
         assert_eq!(dim("V/A"), "Ohm");
         assert_eq!(dim("Pa*m^3"), "N·m");
