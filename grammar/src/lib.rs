@@ -11,6 +11,8 @@
 //! 4. [`equations`]: graph + causality -> [`equations::System`], ordered assignments.
 //! 5. [`interpret`]: evaluates a `System` directly; implements `bgc_runtime::Model`.
 //!
+//! Between 2 and 3, [`units`] checks the graph's dimensions (unit errors).
+//!
 //! [`diagnostic`], [`expr`] (with the meaning of every operator,
 //! [`expr::semantics`]) and [`ident`] (the one identifier sanitiser) are shared by all
 //! stages; [`driver`] runs stages 1-4 on a file
