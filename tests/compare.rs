@@ -5,7 +5,6 @@
 mod common;
 use common::text;
 use std::path::PathBuf;
-use std::process::Output;
 
 use bgc_reference_models::truck::Truck;
 use bgc_runtime::compare::{compare, Side};

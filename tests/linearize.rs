@@ -8,7 +8,6 @@ mod common;
 use common::text;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 use bgc_lang::interpret::Interpreter;
 use bgc_reference_models::beam_vehicle::BeamVehicle;
