@@ -203,7 +203,8 @@ fn simulate_plot_draws_the_chosen_columns_against_time_with_a_legend() {
     for expected in [
         "quarter_car",
         "time",
-        "body.p, wheel.p",
+        // The axis carries the unit the model's dimensions give the two momenta.
+        "body.p, wheel.p [N·s]",
         "body.p",
         "wheel.p",
     ] {

@@ -104,15 +104,24 @@ fn equations_escape_control_and_bidirectional_characters() {
          1 j;\n    j -> mass;\n    j -> spring;\n}\n",
     )
     .unwrap();
-    let out = bgc(&["equations", path.to_str().unwrap()]);
+    // Such a unit is no unit: refused, and the message shows the characters escaped.
+    let refused = bgc(&["equations", path.to_str().unwrap()]);
+    assert_eq!(refused.status.code(), Some(1));
+    let err = text(&refused.stderr);
+    assert!(err.contains("found `\\u{202e}`"), "{err}");
+    assert!(!err.contains('\u{202e}') && !err.contains('\u{7}'), "{err}");
+    // A model under construction (unit contradictions as warnings) still lists it,
+    // escaped.
+    let out = bgc(&["--unit-check", "warn", "equations", path.to_str().unwrap()]);
     assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(!text(&out.stderr).contains('\u{202e}'));
     let listing = text(&out.stdout);
     assert!(
         listing.contains("k = 2 [N/\\u{202e}m\\u{0007}]"),
         "{listing}"
     );
     assert!(!listing.contains('\u{202e}') && !listing.contains('\u{7}'));
-    let json = equations_json(&path, &[]);
+    let json = equations_json(&path, &["--unit-check", "warn"]);
     assert!(json.is_ascii(), "raw characters in the JSON");
     let value: serde_json::Value = serde_json::from_str(&json).unwrap();
     let unit = value["info"]["parameters"][0]["unit"].as_str().unwrap();

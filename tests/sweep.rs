@@ -681,8 +681,8 @@ fn residual_sums_in_a_sweep_have_their_known_answers() {
     std::fs::write(
         &bare,
         SHIFTED_OSCILLATOR
-            .replace("    param F = 1 [N];\n", "")
-            .replace("F *", "1 *"),
+            .replace("    param F = 1 [N];\n", "    param amplitude = 1 [N];\n")
+            .replace("F *", "amplitude *"),
     )
     .unwrap();
     let o = bgc(&[

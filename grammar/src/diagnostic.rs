@@ -166,7 +166,8 @@ pub fn clip_text(text: &str, limit: usize) -> String {
 /// or out-of-range span cannot make rendering fail. Lines longer than
 /// [`EXCERPT_LINE_LIMIT`] are shown as windows around the labels joined by `…` (the
 /// location still gives the real line and column), and messages longer than
-/// [`MESSAGE_LIMIT`] are cut.
+/// [`MESSAGE_LIMIT`] are cut. Control and bidirectional formatting characters of the
+/// model's text are written as `\u{XXXX}` escapes (`bgc_runtime::text`).
 pub fn render_diagnostics(sources: &Sources, diags: &[Diagnostic]) -> String {
     use codespan_reporting::diagnostic as cs;
     use codespan_reporting::term;
@@ -249,7 +250,9 @@ pub fn render_diagnostics(sources: &Sources, diags: &[Diagnostic]) -> String {
             }
         }
     }
-    out
+    // Messages and excerpts quote the model's text: nothing in it may reorder or hide
+    // what the reader sees.
+    bgc_runtime::text::escape_controls(&out)
 }
 
 /// The text of one file as the renderer sees it: short lines as they are, long lines

@@ -53,6 +53,7 @@ pub mod sparsity;
 pub mod suggest;
 #[cfg(feature = "cli")]
 pub mod sweep;
+pub mod text;
 
 pub use model::{
     BondInfo, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model, ModelInfo,

@@ -88,14 +88,7 @@ pub fn safe_text(s: &str) -> String {
     out
 }
 
-/// Unicode's bidirectional formatting characters (embeddings, overrides, isolates,
-/// marks).
-pub fn is_bidi_control(c: char) -> bool {
-    matches!(
-        c,
-        '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}'
-    )
-}
+pub use crate::text::is_bidi_control;
 
 /// Refuses a path that is not `.svg`, saying why.
 pub fn check_svg_path(path: &Path) -> Result<(), String> {

@@ -18,7 +18,7 @@
 use super::check::parse_const;
 use bgc_lang::diagnostic::{FileId, Sources};
 use bgc_lang::driver::{front_end, Until};
-use bgc_runtime::plot::is_bidi_control;
+use bgc_runtime::text::is_bidi_control;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -119,15 +119,7 @@ fn span_at<'a>(lines: &[&'a str], sources: &Sources, keep: bool) -> Option<(&'a 
 /// The listing with control characters other than the line breaks, and bidirectional
 /// formatting characters, written as `\u{XXXX}`.
 pub fn escape_listing(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        if (c.is_control() && c != '\n') || is_bidi_control(c) {
-            out.push_str(&format!("\\u{{{:04x}}}", c as u32));
-        } else {
-            out.push(c);
-        }
-    }
-    out
+    bgc_runtime::text::escape_controls(text)
 }
 
 /// JSON text with the bidirectional formatting characters (which JSON allows raw) as

@@ -1,0 +1,41 @@
+//! Model text on a terminal: names, units and source lines come from untrusted
+//! files, so nothing in them may reorder or hide what a reader sees. Control
+//! characters (other than line breaks) and Unicode's bidirectional formatting
+//! characters are written as visible escapes wherever such text is printed.
+
+/// Unicode's bidirectional formatting characters (embeddings, overrides, isolates,
+/// marks).
+pub fn is_bidi_control(c: char) -> bool {
+    matches!(
+        c,
+        '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}'
+    )
+}
+
+/// `text` with control characters other than the line break, and bidirectional
+/// formatting characters, written as `\u{XXXX}`.
+pub fn escape_controls(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if (c.is_control() && c != '\n') || is_bidi_control(c) {
+            out.push_str(&format!("\\u{{{:04x}}}", c as u32));
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn controls_and_bidi_characters_are_escaped_and_the_rest_kept() {
+        assert_eq!(
+            escape_controls("N/\u{202e}m\u{7}\nm·s"),
+            "N/\\u{202e}m\\u{0007}\nm·s"
+        );
+        assert!(is_bidi_control('\u{2067}') && !is_bidi_control('a'));
+    }
+}
