@@ -310,10 +310,13 @@ impl<'e, 'a> Search<'e, 'a> {
     /// Evaluates the nodes not yet known, in one batch.
     fn ensure(&mut self, wanted: impl IntoIterator<Item = Vec<i64>>) -> Result<(), String> {
         let mut seen = HashSet::new();
-        let new: Vec<Vec<i64>> = wanted
+        let mut new: Vec<Vec<i64>> = wanted
             .into_iter()
             .filter(|n| !self.nodes.values.contains_key(n) && seen.insert(n.clone()))
             .collect();
+        // In lattice order, whatever order the caller's sets gave: the evaluated
+        // points, and so the written files, are the same from run to run.
+        new.sort_unstable();
         if new.is_empty() {
             return Ok(());
         }
