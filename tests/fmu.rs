@@ -391,3 +391,35 @@ fn usage_and_export_errors() {
     );
     assert!(!fmu.exists());
 }
+
+/// The states and outputs of the unit carry the units the dimension checker gave
+/// them, each declared in `UnitDefinitions` (fmpy's validation checks that the
+/// declarations and uses agree).
+#[test]
+fn states_and_outputs_carry_their_checked_units() {
+    let file = std::fs::File::open(msd()).unwrap();
+    let mut archive = zip::ZipArchive::new(file).unwrap();
+    let mut xml = String::new();
+    std::io::Read::read_to_string(
+        &mut archive.by_name("modelDescription.xml").unwrap(),
+        &mut xml,
+    )
+    .unwrap();
+    let unit_of = |name: &str| -> Option<String> {
+        let at = xml.find(&format!("name=\"{name}\""))?;
+        let element = &xml[at..at + xml[at..].find("</ScalarVariable>")?];
+        let u = element.find("unit=\"")? + 6;
+        Some(element[u..u + element[u..].find('"')?].to_string())
+    };
+    for (name, unit) in [
+        ("mass.p", "N·s"),
+        ("spring.q", "m"),
+        ("x", "m"),
+        ("velocity", "m/s"),
+        ("spring_force", "N"),
+        ("k", "N/m"),
+    ] {
+        assert_eq!(unit_of(name).as_deref(), Some(unit), "{name}");
+        assert!(xml.contains(&format!("<Unit name=\"{unit}\"")), "{unit}");
+    }
+}

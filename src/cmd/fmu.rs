@@ -206,7 +206,10 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
             role: Role::State,
             description: description.clone(),
             start: None,
-            unit: None,
+            // The model's own states carry their checked units; the activity and work
+            // states none (a model checked with `--unit-check warn` may not make every
+            // bond's e f a power).
+            unit: checked_unit(&info.units.states, i),
             output: i >= n,
             derivative_of: None,
             depends_on: BTreeSet::from([i]),
@@ -230,7 +233,7 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
             role: Role::Output,
             description: None,
             start: None,
-            unit: None,
+            unit: checked_unit(&info.units.outputs, j),
             output: true,
             derivative_of: None,
             depends_on: var_deps(system.outputs[j].0),
@@ -238,6 +241,16 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
     }
     debug_assert_eq!(out.len(), layout.count());
     out
+}
+
+/// The unit the dimension checker gave quantity `i`, if it gave one with a dimension
+/// (a pure number has no unit to declare).
+fn checked_unit(units: &[Option<String>], i: usize) -> Option<String> {
+    units
+        .get(i)
+        .cloned()
+        .flatten()
+        .filter(|u| u.as_str() != "1")
 }
 
 /// For every variable of the system (by number), the states it reads, directly or
