@@ -1,15 +1,9 @@
 //! `bgc reduce`: the written model compiles, loses what the activity analysis says is
 //! inactive, and reducing it again changes nothing.
 
+mod common;
+use common::bgc;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bgc(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_bgc"))
-        .args(args)
-        .output()
-        .expect("bgc runs")
-}
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
@@ -509,35 +503,29 @@ fn a_region_refuses_other_models_unknown_columns_and_empty_regions() {
         "const_sweep",
         &["--const", "soft=1", "--grid", "kc=0.5,1"],
     );
-    let o = bgc(&[
-        "reduce",
-        with_const.to_str().unwrap(),
-        "-o",
-        out_s,
-        "--over",
-        dir2.to_str().unwrap(),
-        "--const",
-        "soft=2",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--const soft: the sweep used 1, given here 2"),
-        "{err}"
+    common::usage_error(
+        &[
+            "reduce",
+            with_const.to_str().unwrap(),
+            "-o",
+            out_s,
+            "--over",
+            dir2.to_str().unwrap(),
+            "--const",
+            "soft=2",
+        ],
+        &["--const soft: the sweep used 1, given here 2"],
     );
-    let o = bgc(&[
-        "reduce",
-        with_const.to_str().unwrap(),
-        "-o",
-        out_s,
-        "--over",
-        dir2.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--const soft: the sweep used 1, given here not given"),
-        "{err}"
+    common::usage_error(
+        &[
+            "reduce",
+            with_const.to_str().unwrap(),
+            "-o",
+            out_s,
+            "--over",
+            dir2.to_str().unwrap(),
+        ],
+        &["--const soft: the sweep used 1, given here not given"],
     );
 }
 
@@ -666,18 +654,15 @@ fn keep_holds_a_conditioned_bond_and_refuses_unknown_ones() {
     assert!(text.contains("I mass2 = m2;"), "{text}");
     assert!(!text.contains("MSf"), "{text}");
 
-    let o = bgc(&[
-        "reduce",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--keep",
-        "v1->lnk",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--keep v1->lnk: no bond of that name; did you mean `v1->link`?"),
-        "{err}"
+    common::usage_error(
+        &[
+            "reduce",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--keep",
+            "v1->lnk",
+        ],
+        &["--keep v1->lnk: no bond of that name; did you mean `v1->link`?"],
     );
 }

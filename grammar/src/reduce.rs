@@ -397,6 +397,11 @@ fn is_identifier(s: &str) -> bool {
         && !ElementKind::ALL.iter().any(|k| k.keyword() == s)
 }
 
+/// ` [unit]` as written after a parameter or table, or nothing without a unit.
+fn unit_suffix(unit: &Option<String>) -> String {
+    unit.as_ref().map(|u| format!(" [{u}]")).unwrap_or_default()
+}
+
 /// A hierarchical name as an identifier: `.` -> `__`, `[` -> `_`, `]` dropped, any
 /// other character -> `_`. Identifiers are returned unchanged.
 pub fn escape(name: &str) -> String {
@@ -539,17 +544,12 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
         body.push_str("    units warn;\n");
     }
     for (i, p) in g.params.iter().enumerate() {
-        let unit = p
-            .unit
-            .as_ref()
-            .map(|u| format!(" [{u}]"))
-            .unwrap_or_default();
         let _ = writeln!(
             body,
             "    param {} = {}{};",
             n.params[i],
             expr(g, &n, None, &p.default),
-            unit
+            unit_suffix(&p.unit)
         );
     }
     for (i, t) in g.tables.iter().enumerate() {
@@ -558,11 +558,7 @@ pub fn emit(g: &Graph, header: &[String]) -> String {
                 .zip(&t.ys)
                 .map(|(x, y)| format!("({}, {})", number(*x), number(*y)))
                 .collect();
-        let unit = t
-            .unit
-            .as_ref()
-            .map(|u| format!(" [{u}]"))
-            .unwrap_or_default();
+        let unit = unit_suffix(&t.unit);
         let _ = writeln!(
             body,
             "    table {} = [{}]{unit};",

@@ -46,3 +46,15 @@ pub fn temp_dir(prefix: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// `bgc ARGS` must be refused as a usage error (exit 2) whose message holds every
+/// one of `expected`; returns the message.
+pub fn usage_error(args: &[&str], expected: &[&str]) -> String {
+    let out = bgc(args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    for e in expected {
+        assert!(err.contains(e), "no `{e}` in:\n{err}");
+    }
+    err
+}
