@@ -5,9 +5,7 @@ mod common;
 use common::{bgc, text};
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-doe-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir("doe", name)
 }
 
 fn rows(csv: &str) -> Vec<Vec<String>> {
@@ -139,28 +137,32 @@ fn fit_recovers_a_quadratic_from_a_design_and_explains_bad_input() {
     );
 }
 
+/// A small zone search of the quarter car (2 x 2 cells, one refinement), backend left
+/// to the caller.
+const QUARTER_CAR_ZONE: [&str; 14] = [
+    "zone",
+    "models/quarter_car.bg",
+    "--range",
+    "k_s=1e4:3e4",
+    "--range",
+    "c_s=500:3000",
+    "--group",
+    "unsprung",
+    "--threshold",
+    "0.5",
+    "--cells",
+    "2",
+    "--depth",
+    "1",
+];
+
 #[test]
 fn zone_search_is_reused_and_scored_without_new_runs() {
     let dir = temp_dir("zone");
     let out_dir = dir.join("out");
-    let base = [
-        "zone",
-        "models/quarter_car.bg",
-        "--interpret",
-        "--range",
-        "k_s=1e4:3e4",
-        "--range",
-        "c_s=500:3000",
-        "--group",
-        "unsprung",
-        "--threshold",
-        "0.5",
-        "--cells",
-        "2",
-        "--depth",
-        "1",
-    ];
-    let mut args: Vec<&str> = base.to_vec();
+    let mut base = QUARTER_CAR_ZONE.to_vec();
+    base.push("--interpret");
+    let mut args: Vec<&str> = base.clone();
     let od = out_dir.to_str().unwrap();
     args.extend(["-o", od]);
     let out = bgc(&args);
@@ -180,7 +182,7 @@ fn zone_search_is_reused_and_scored_without_new_runs() {
     // and every evaluated point is classified as its own value says.
     let pts = out_dir.join("points.csv");
     let pts = pts.to_str().unwrap();
-    let mut again: Vec<&str> = base.to_vec();
+    let mut again: Vec<&str> = base.clone();
     again.extend(["--reuse", pts, "--classify", pts]);
     let out = bgc(&again);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
@@ -201,33 +203,16 @@ fn zone_search_is_reused_and_scored_without_new_runs() {
 fn zone_compiled_and_interpreted_agree_with_activity() {
     let dir = temp_dir("zone-backends");
     let search = |interpret: bool, out: &std::path::Path| {
-        let mut args = vec![
-            "zone",
-            "models/quarter_car.bg",
-            "--range",
-            "k_s=1e4:3e4",
-            "--range",
-            "c_s=500:3000",
-            "--group",
-            "unsprung",
-            "--threshold",
-            "0.5",
-            "--cells",
-            "2",
-            "--depth",
-            "1",
-            "-o",
-            out.to_str().unwrap(),
-        ];
+        let mut args = QUARTER_CAR_ZONE.to_vec();
+        args.extend(["-o", out.to_str().unwrap()]);
         if interpret {
             args.push("--interpret");
         }
         let run = bgc(&args);
         assert_eq!(run.status.code(), Some(0), "{}", text(&run.stderr));
-        // The search's order within a batch is not fixed: compare point by point.
-        let mut r = rows(&std::fs::read_to_string(out.join("points.csv")).unwrap());
-        r[1..].sort_by(|a, b| a[..2].cmp(&b[..2]));
-        r
+        // Batches are evaluated in lattice order whichever backend runs them, so the
+        // two files list the same points in the same order.
+        rows(&std::fs::read_to_string(out.join("points.csv")).unwrap())
     };
     let compiled = search(false, &dir.join("compiled"));
     let interpreted = search(true, &dir.join("interpreted"));

@@ -6,10 +6,7 @@ use common::{bgc, text};
 use std::path::PathBuf;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-report-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir("report", name)
 }
 
 fn equations_json(path: &std::path::Path, extra: &[&str]) -> String {

@@ -26,6 +26,8 @@ fn generated(module: &str) -> &'static dyn Model {
         .unwrap_or_else(|| panic!("{module} is in the registry"))
 }
 
+/// A folder that does not exist yet (unlike `common::temp_dir`): the sweep must create
+/// its own output folder.
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("bgc-sweep-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -11,15 +11,8 @@ use bgc_lang::elaborate::{dump, elaborate_file, Graph};
 use bgc_lang::render_diagnostics;
 use std::path::{Path, PathBuf};
 
-fn bg_files(dir: &str) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("{dir}: {e}"))
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "bg"))
-        .collect();
-    v.sort();
-    v
-}
+mod common;
+use common::{bg_files, check_expectations};
 
 /// Consts given on the command line, from a `// consts: a=1 b=2` first line.
 fn consts_of(path: &Path) -> Vec<(String, f64)> {
@@ -36,16 +29,6 @@ fn consts_of(path: &Path) -> Vec<(String, f64)> {
             let (k, v) = kv.split_once('=')?;
             Some((k.to_string(), v.parse().ok()?))
         })
-        .collect()
-}
-
-/// The `// expect: ...` lines of a file's header comment.
-fn expectations_of(path: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    text.lines()
-        .take_while(|l| l.starts_with("//"))
-        .filter_map(|l| l.strip_prefix("// expect: "))
-        .map(str::to_string)
         .collect()
 }
 
@@ -92,19 +75,7 @@ fn invalid_models_report_errors() {
             "{}: a graph despite errors",
             path.display()
         );
-        let expected = expectations_of(&path);
-        assert!(
-            !expected.is_empty(),
-            "{}: the header names no `// expect: error: ...` diagnostic",
-            path.display()
-        );
-        for e in &expected {
-            assert!(
-                rendered.contains(e.as_str()),
-                "{}: expected `{e}`, got:\n{rendered}",
-                path.display()
-            );
-        }
+        check_expectations(&path, &rendered);
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         insta::assert_snapshot!(format!("invalid_{name}"), rendered);
     }

@@ -8,17 +8,9 @@
 //! - `units warn;` turns the contradictions into warnings.
 
 use bgc_lang::driver::{front_end, Until};
-use std::path::PathBuf;
 
-fn bg_files(dir: &str) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("{dir}: {e}"))
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "bg"))
-        .collect();
-    v.sort();
-    v
-}
+mod common;
+use common::{bg_files, check_expectations};
 
 #[test]
 fn unit_errors_are_reported_at_the_expression() {
@@ -33,24 +25,7 @@ fn unit_errors_are_reported_at_the_expression() {
             "{}: a system despite errors",
             path.display()
         );
-        let text = std::fs::read_to_string(&path).unwrap();
-        let expected: Vec<&str> = text
-            .lines()
-            .take_while(|l| l.starts_with("//"))
-            .filter_map(|l| l.strip_prefix("// expect: "))
-            .collect();
-        assert!(
-            !expected.is_empty(),
-            "{}: no `// expect:` line",
-            path.display()
-        );
-        for e in expected {
-            assert!(
-                rendered.contains(e),
-                "{}: expected `{e}`, got:\n{rendered}",
-                path.display()
-            );
-        }
+        check_expectations(&path, &rendered);
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         insta::assert_snapshot!(format!("units_{name}"), rendered);
     }
