@@ -524,7 +524,8 @@ fn bgc_sweep_runs_the_compiled_simulator() {
 /// `studies/slurm/sweep.sh` through a real Slurm (a job array of shards, a merge job
 /// that depends on it) gives the unsharded `points.csv`. Runs where Slurm answers
 /// (`studies/slurm/local-cluster.sh` starts a single-node one); elsewhere it says so
-/// and checks nothing, the shard and merge logic being tested directly above.
+/// and checks nothing, the shard and merge logic being tested directly above, unless
+/// `BGC_REQUIRE_SLURM` is set (`.ci/run` sets it once it has started the node).
 #[test]
 fn the_slurm_script_gives_the_unsharded_files() {
     let up = Command::new("sinfo")
@@ -533,6 +534,10 @@ fn the_slurm_script_gives_the_unsharded_files() {
         .map(|o| o.status.success() && text(&o.stdout).contains("idle"))
         .unwrap_or(false);
     if !up {
+        assert!(
+            std::env::var_os("BGC_REQUIRE_SLURM").is_none(),
+            "BGC_REQUIRE_SLURM is set but no Slurm node is idle (sinfo)"
+        );
         eprintln!("no idle Slurm node here (studies/slurm/local-cluster.sh starts one): not run");
         return;
     }
