@@ -472,6 +472,44 @@ fn bad_sweeps_are_usage_errors_that_say_what_to_do() {
     }
 }
 
+/// `--resume` of a finished sweep by the compiled simulator (built outside this test
+/// build, without its dev-dependencies' features) accepts its own grid: values such as
+/// the Fig. 6.6 loads (0.1 to 300 in 30) read back from `sweep.json` to the last bit.
+#[test]
+fn the_compiled_simulator_resumes_its_own_grids() {
+    for (i, grid) in ["k=0.1:300:30", "k=1:12:22", "k=log:1e-3:7.7e5:31"]
+        .iter()
+        .enumerate()
+    {
+        let dir = temp_dir(&format!("resume-grid-{i}"));
+        let d = dir.to_str().unwrap();
+        let args = [
+            "sweep",
+            "models/msd.bg",
+            "--grid",
+            grid,
+            "--t-end",
+            "0.1",
+            "--quiet",
+            "-o",
+            d,
+        ];
+        let first = bgc(&args);
+        assert_eq!(first.status.code(), Some(0), "{}", text(&first.stderr));
+        let before = read(dir.join("points.csv"));
+        let mut again = args.to_vec();
+        again.push("--resume");
+        let resumed = bgc(&again);
+        assert_eq!(
+            resumed.status.code(),
+            Some(0),
+            "{grid}: {}",
+            text(&resumed.stderr)
+        );
+        assert_eq!(read(dir.join("points.csv")), before);
+    }
+}
+
 #[test]
 fn bgc_sweep_runs_the_compiled_simulator() {
     // The path a user takes: bgc builds (or reuses) the simulator and hands it the

@@ -438,6 +438,10 @@ pub fn run_sweep(model: &dyn Model, reference: Option<&dyn Model>, args: &SweepA
         Ok(Some(old)) if args.resume => {
             let a = serde_json::json!({"description": old.description, "shard": old.shard});
             let b = serde_json::json!({"description": plan.record.description, "shard": plan.record.shard});
+            // The old side was read back from its text: compare the new side after the
+            // same write and read, so that a grid value is never called different for
+            // the last bit a float parser may give it.
+            let b = files::as_read_back(&b);
             let diffs = files::differences(&a, &b);
             if !diffs.is_empty() {
                 return usage(&format!(

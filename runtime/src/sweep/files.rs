@@ -399,6 +399,12 @@ pub fn write_record(dir: &Path, record: &SweepRecord) -> Result<(), String> {
     std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// `value` as it reads back from the text `write_record` writes for it.
+pub fn as_read_back(value: &serde_json::Value) -> serde_json::Value {
+    let text = serde_json::to_string(value).expect("a JSON value serialises");
+    serde_json::from_str(&text).expect("serde_json reads what it wrote")
+}
+
 /// The differences between two descriptions, each as `path: old vs new`.
 pub fn differences(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String> {
     fn walk(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
