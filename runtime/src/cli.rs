@@ -19,7 +19,12 @@
 //!   suggests the closest one).
 //! - CSV: a header line, then one line per sample: `time`, the states, the outputs (or
 //!   the `--columns` selection, `time` always first), numbers in the shortest text
-//!   that reads back exactly ([`shortest_number`]: `1e-300`, `0.1`, `2795.85`).
+//!   that reads back exactly ([`shortest_number`]: `1e-300`, `0.1`, `2795.85`). A
+//!   column whose unit the compiler's dimension check knows is headed `name [unit]`
+//!   (`time [s]`, `v_x [m/s]`; [`crate::QuantityUnits::label`], the form
+//!   `crate::plot::split_unit` reads back), a dimensionless or unknown one by its bare
+//!   name; `--plain-header` writes bare names only. `--columns` takes the bare names
+//!   (or the headers as written).
 
 use std::ffi::OsString;
 use std::io::{self, Write};
@@ -107,6 +112,7 @@ impl SolverArgs {
             solver: self.clone(),
             every_step: false,
             columns: Vec::new(),
+            plain_header: false,
             output: None,
         }
     }
@@ -153,6 +159,10 @@ pub struct SimulateArgs {
     /// Columns to write, e.g. `--columns body.p,x_body` (default: all).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     pub columns: Vec<String>,
+    /// Write the CSV header with bare names (`time,v_x`) instead of `time [s],v_x [m/s]`,
+    /// for scripts that look columns up by name.
+    #[arg(long)]
+    pub plain_header: bool,
     /// Output file (default: standard output).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -344,7 +354,9 @@ pub fn run_simulate_plotted(
         Ok(s) => s,
         Err(e) => return setup_error(&e),
     };
-    if let Err(e) = write_output(args.output.as_ref(), |w| write_csv(w, info, &sim, &columns)) {
+    if let Err(e) = write_output(args.output.as_ref(), |w| {
+        write_csv(w, info, &sim, &columns, args.plain_header)
+    }) {
         eprintln!("error: {e}");
         return ExitCode::from(1);
     }
@@ -573,6 +585,7 @@ impl SimulateArgs {
             words.value("--columns", self.columns.join(","));
         }
         words.switch("--every-step", self.every_step);
+        words.switch("--plain-header", self.plain_header);
         words.optional("--output", self.output.clone());
         words.into()
     }
@@ -675,8 +688,12 @@ fn select_columns(info: &ModelInfo, wanted: &[String]) -> Result<Vec<Column>, St
         if w == "time" {
             continue;
         }
-        // A name that is both a state and an output is the state (listed first).
-        match all.iter().find(|c| column_name(info, **c) == w) {
+        // A name that is both a state and an output is the state (listed first). The
+        // header as written (`v_x [m/s]`) selects its column too.
+        match all
+            .iter()
+            .find(|c| column_name(info, **c) == w || column_header(info, **c) == w)
+        {
             Some(c) => columns.push(*c),
             None => errors.push(unknown("column", w, &names)),
         }
@@ -698,11 +715,27 @@ fn column_name(info: &ModelInfo, c: Column) -> &str {
 /// The checked unit of a column (`ModelInfo::units`), when the compiler knew it and it
 /// is not dimensionless.
 fn column_unit(info: &ModelInfo, c: Column) -> Option<String> {
-    let units = match c {
+    column_units(info, c).cloned().flatten().filter(|u| u != "1")
+}
+
+/// The entry of `ModelInfo::units` for a column (`None`: the units were not checked).
+fn column_units(info: &ModelInfo, c: Column) -> Option<&Option<String>> {
+    match c {
         Column::State(i) => info.units.states.get(i),
         Column::Output(i) => info.units.outputs.get(i),
-    };
-    units.cloned().flatten().filter(|u| u != "1")
+    }
+}
+
+/// The CSV header of a column: `name [unit]` where the unit is known, else the name.
+fn column_header(info: &ModelInfo, c: Column) -> String {
+    crate::QuantityUnits::label(column_name(info, c), column_units(info, c))
+}
+
+/// The CSV header of the time column: `time [s]` when the model's units were checked
+/// (time is in seconds in every checked model), else `time`.
+fn time_header(info: &ModelInfo) -> String {
+    let unit = (!info.units.is_empty()).then(|| Some("s".to_string()));
+    crate::QuantityUnits::label("time", unit.as_ref())
 }
 
 fn write_csv(
@@ -710,9 +743,18 @@ fn write_csv(
     info: &ModelInfo,
     sim: &Simulation,
     columns: &[Column],
+    plain_header: bool,
 ) -> io::Result<()> {
     let mut csv = csv::Writer::from_writer(w);
-    let header = std::iter::once("time").chain(columns.iter().map(|c| column_name(info, *c)));
+    let header: Vec<String> = if plain_header {
+        std::iter::once("time".to_string())
+            .chain(columns.iter().map(|c| column_name(info, *c).to_string()))
+            .collect()
+    } else {
+        std::iter::once(time_header(info))
+            .chain(columns.iter().map(|c| column_header(info, *c)))
+            .collect()
+    };
     csv.write_record(header).map_err(csv_io_error)?;
     for (s, t) in sim.times.iter().enumerate() {
         let row = std::iter::once(*t).chain(columns.iter().map(|c| match c {

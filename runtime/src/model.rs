@@ -97,13 +97,14 @@ pub struct ModelInfo {
     /// Where a run starts unless the caller says otherwise.
     #[serde(default)]
     pub initial_condition: InitialCondition,
-    /// The checked units of states, outputs and parameters (empty: not known).
+    /// The checked units of states, outputs, parameters and bonds (empty: not known).
     #[serde(default)]
     pub units: QuantityUnits,
 }
 
 /// The units the compiler's dimension check found, aligned with
-/// [`ModelInfo::states`], [`ModelInfo::outputs`] and [`ModelInfo::parameters`]:
+/// [`ModelInfo::states`], [`ModelInfo::outputs`], [`ModelInfo::parameters`] and
+/// [`ModelInfo::bonds`]:
 /// written in SI (`N`, `N·m`, `m/s`, `kg/m^3`, `1`), `None` where the model does not
 /// fix the dimension. A parameter's is its annotation as written (`rad/s` stays
 /// `rad/s`) or, unannotated, the inferred one. Empty vectors: not checked.
@@ -115,9 +116,28 @@ pub struct QuantityUnits {
     pub outputs: Vec<Option<String>>,
     #[serde(default)]
     pub parameters: Vec<Option<String>>,
+    /// Each bond's effort and flow (their product is W whenever both are known).
+    #[serde(default)]
+    pub bonds: Vec<BondUnits>,
+}
+
+/// The units of one bond's effort and flow (`N` and `m/s`, `V` and `A`), `None`
+/// where the model does not fix the dimension.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BondUnits {
+    pub effort: Option<String>,
+    pub flow: Option<String>,
 }
 
 impl QuantityUnits {
+    /// No unit at all: the model's units were not checked (a hand-written model).
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+            && self.outputs.is_empty()
+            && self.parameters.is_empty()
+            && self.bonds.is_empty()
+    }
+
     /// `name [unit]` when the unit is known and not dimensionless, else `name`: the
     /// CSV header and axis label form (`bgc plot` reads the unit back).
     pub fn label(name: &str, unit: Option<&Option<String>>) -> String {

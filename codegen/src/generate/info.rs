@@ -25,13 +25,7 @@ impl Gen<'_> {
         let params = info.parameters.iter().map(|p| {
             let n = str_lit(&p.name);
             let d = lit(p.default).ts;
-            let u = match &p.unit {
-                Some(u) => {
-                    let u = str_lit(u);
-                    quote!(Some(#u))
-                }
-                None => quote!(None),
-            };
+            let u = optional_str(&p.unit);
             quote!((#n, #d, #u))
         });
         let elements = info.elements.iter().map(|e| {
@@ -65,22 +59,16 @@ impl Gen<'_> {
             quote!((#n, &[#(#els),*]))
         });
         let outputs = info.outputs.iter().map(|o| str_lit(o));
-        let units = |us: &[Option<String>]| -> Vec<TokenStream> {
-            us.iter()
-                .map(|u| match u {
-                    Some(u) => {
-                        let u = str_lit(u);
-                        quote!(Some(#u))
-                    }
-                    None => quote!(None),
-                })
-                .collect()
-        };
+        let units = |us: &[Option<String>]| -> Vec<TokenStream> { us.iter().map(optional_str).collect() };
         let (state_units, output_units, param_units) = (
             units(&info.units.states),
             units(&info.units.outputs),
             units(&info.units.parameters),
         );
+        let bond_units = info.units.bonds.iter().map(|b| {
+            let (effort, flow) = (optional_str(&b.effort), optional_str(&b.flow));
+            quote!((#effort, #flow))
+        });
         let initial_condition = match info.initial_condition {
             bgc_runtime::InitialCondition::Given => quote!(Given),
             bgc_runtime::InitialCondition::Equilibrium => quote!(Equilibrium),
@@ -101,6 +89,7 @@ impl Gen<'_> {
                 static OUTPUTS: &[&str] = &[#(#outputs),*];
                 static UNITS: [&[Option<&str>]; 3] =
                     [&[#(#state_units),*], &[#(#output_units),*], &[#(#param_units),*]];
+                static BOND_UNITS: &[(Option<&str>, Option<&str>)] = &[#(#bond_units),*];
                 let units = |i: usize| UNITS[i].iter().map(|u| u.map(str::to_string)).collect();
                 static INFO: ::std::sync::OnceLock<ModelInfo> = ::std::sync::OnceLock::new();
                 INFO.get_or_init(|| ModelInfo {
@@ -143,10 +132,28 @@ impl Gen<'_> {
                         states: units(0),
                         outputs: units(1),
                         parameters: units(2),
+                        bonds: BOND_UNITS
+                            .iter()
+                            .map(|&(effort, flow)| ::bgc_runtime::BondUnits {
+                                effort: effort.map(str::to_string),
+                                flow: flow.map(str::to_string),
+                            })
+                            .collect(),
                     },
                 })
             }
         }
+    }
+}
+
+/// `Some("...")` or `None`, as a literal of type `Option<&str>`.
+fn optional_str(text: &Option<String>) -> TokenStream {
+    match text {
+        Some(t) => {
+            let t = str_lit(t);
+            quote!(Some(#t))
+        }
+        None => quote!(None),
     }
 }
 

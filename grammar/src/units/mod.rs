@@ -813,7 +813,7 @@ impl Checker<'_> {
     }
 }
 
-/// Fills `info.units` (states, outputs, parameters) from the checked dimensions.
+/// Fills `info.units` (states, outputs, parameters, bonds) from the checked dimensions.
 pub fn annotate(info: &mut bgc_runtime::ModelInfo, g: &Graph, dims: &Dimensions) {
     let text = |d: Option<&Option<Dim>>| d.copied().flatten().map(|d| d.to_string());
     let states = info
@@ -844,9 +844,16 @@ pub fn annotate(info: &mut bgc_runtime::ModelInfo, g: &Graph, dims: &Dimensions)
         .enumerate()
         .map(|(i, p)| p.unit.clone().or_else(|| text(dims.params.get(i))))
         .collect();
+    let bonds = (0..info.bonds.len())
+        .map(|b| bgc_runtime::BondUnits {
+            effort: text(dims.efforts.get(b)),
+            flow: text(dims.flows.get(b)),
+        })
+        .collect();
     info.units = bgc_runtime::QuantityUnits {
         states,
         outputs,
         parameters,
+        bonds,
     };
 }
