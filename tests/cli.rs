@@ -106,12 +106,18 @@ fn simulate_writes_the_closed_form_step_response() {
         "1e-13",
         "--set",
         "k=400",
+        "--plain-header",
         "-o",
         csv_path.to_str().unwrap(),
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let mut reader = csv::Reader::from_path(&csv_path).unwrap();
     let header = reader.headers().unwrap().clone();
+    // `--plain-header`: the bare names scripts look columns up by.
+    assert_eq!(
+        header.iter().collect::<Vec<_>>(),
+        ["time", "mass.p", "spring.q", "x", "velocity", "spring_force"]
+    );
     let column = |name: &str| header.iter().position(|h| h == name).unwrap();
     let (t_col, x_col) = (column("time"), column("x"));
     let (m, k, c, f) = (1.0_f64, 400.0_f64, 2.0_f64, 1.0_f64);

@@ -12,6 +12,7 @@
 
 mod common;
 
+use bgc_runtime::plot::split_unit;
 use common::{bgc, text};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -104,7 +105,7 @@ impl Table {
             .next()
             .unwrap()
             .split(',')
-            .map(|c| c.trim_matches('"').to_string())
+            .map(|c| split_unit(c.trim_matches('"')).0)
             .collect();
         let rows = lines
             .filter(|l| !l.is_empty())

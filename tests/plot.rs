@@ -214,7 +214,8 @@ fn simulate_plot_draws_the_chosen_columns_against_time_with_a_legend() {
         );
     }
     let (header, rows) = read_csv(&csv);
-    assert_eq!(header, ["time", "body.p", "wheel.p"]);
+    // The header carries the checked units (the bare names chose the columns).
+    assert_eq!(header, ["time [s]", "body.p [N·s]", "wheel.p [N·s]"]);
     let column = |c: usize| rows.iter().map(|r| r[c]).collect::<Vec<f64>>();
     let drawn = curves(&elements);
     assert_eq!(drawn.len(), 2, "two series");
@@ -431,6 +432,9 @@ fn a_compiled_simulator_draws_the_plot_too() {
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let (header, rows) = read_csv(&dir.join("msd.csv"));
+    // The compiled simulator writes the units as the interpreter does.
+    assert_eq!(header[0], "time [s]");
+    assert!(header.iter().any(|h| h == "x [m]"), "{header:?}");
     let elements = read_svg(&svg);
     let drawn = curves(&elements);
     assert_eq!(

@@ -2,7 +2,7 @@
 //! density refused as a mass density), `bgc --unit-check warn`, and units in the outputs.
 
 mod common;
-use common::{bgc, text};
+use common::{bgc, temp_dir, text};
 
 const RAIL: [&str; 8] = [
     "beam",
@@ -87,4 +87,65 @@ fn units_warn_lets_a_model_under_construction_through() {
         all.contains("warning: `r` is m but the modulus of TF `wheel`"),
         "{all}"
     );
+}
+
+/// The CSV header of `bgc simulate ARGS` and its first data row.
+fn simulated_header(args: &[&str]) -> (Vec<String>, Vec<f64>) {
+    let out = bgc(args);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = text(&out.stdout);
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let row = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    (header, row)
+}
+
+#[test]
+fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
+    let run = ["simulate", "models/truck.bg", "--interpret", "--t-end", "0.02"];
+    let (header, _) = simulated_header(&[&run[..], &["--dt", "0.01"]].concat());
+    assert_eq!(header[0], "time [s]");
+    for expected in [
+        "v_x [m/s]",
+        "Fz_front [N]",
+        "payload_acc [m/s^2]",
+        "front.tyre.tyre.q [m]",
+        "frame.pitch_inertia.p [N·m·s]",
+        // Dimensionless (rad): the bare name.
+        "pitch",
+    ] {
+        assert!(header.iter().any(|h| h == expected), "no `{expected}` in {header:?}");
+    }
+    // `--columns` takes the bare names (or the headers as written); `--plain-header`
+    // gives the bare names back, with the same numbers.
+    let selected = [&run[..], &["--dt", "0.01", "--columns", "v_x,Fz_front [N]"]].concat();
+    let (header, row) = simulated_header(&selected);
+    assert_eq!(header, ["time [s]", "v_x [m/s]", "Fz_front [N]"]);
+    let (plain, plain_row) = simulated_header(&[&selected[..], &["--plain-header"]].concat());
+    assert_eq!(plain, ["time", "v_x", "Fz_front"]);
+    assert_eq!(row, plain_row);
+    // `bgc plot` reads the units back: bare names pick `v_x [m/s]` and `time [s]`.
+    let dir = temp_dir("units", "plot");
+    let (csv, svg) = (dir.join("truck.csv"), dir.join("truck.svg"));
+    let written = [&selected[..], &["-o", csv.to_str().unwrap()]].concat();
+    assert!(bgc(&written).status.success());
+    let out = bgc(&[
+        "plot",
+        csv.to_str().unwrap(),
+        "--columns",
+        "v_x",
+        "--x",
+        "time",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let drawn = std::fs::read_to_string(&svg).unwrap();
+    assert!(drawn.contains("v_x [m/s]") && drawn.contains("time [s]"), "{drawn}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -98,6 +98,7 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
                     .map_or_else(|| format!("<element {e}>"), |el| el.name.clone())
             };
             let work = g.work[b];
+            let units = info.units.bonds.get(b);
             BondActivity {
                 rank: rank + 1,
                 index: b,
@@ -118,6 +119,8 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
                 } else {
                     NetFlow::None
                 },
+                effort_unit: units.and_then(|u| u.effort.clone()),
+                flow_unit: units.and_then(|u| u.flow.clone()),
             }
         })
         .collect();
@@ -161,6 +164,7 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
         t_to: finite(m.t_to),
         threshold: finite(o.threshold),
         total_activity,
+        energy_unit: energy_unit(info),
         bonds,
         junctions,
         conditioned: c.conditioned,
@@ -175,6 +179,14 @@ pub fn analyze(info: &ModelInfo, m: &BondMeasurement, o: &AnalysisOptions) -> Ac
         power,
         warnings,
     }
+}
+
+/// `J` when the compiler checked the model's units: every bond's effort times its flow
+/// is then a power in W (the checker knows a bond by its effort, its flow being W over
+/// it), so every activity and work is in J.
+fn energy_unit(info: &ModelInfo) -> Option<String> {
+    let checked = !info.units.bonds.is_empty() && info.units.bonds.len() == info.bonds.len();
+    checked.then(|| "J".to_string())
 }
 
 impl ActivityReport {

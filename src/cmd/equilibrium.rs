@@ -8,7 +8,9 @@
 //! 0). The report: the states found, the force of every C element (its effort: spring
 //! forces, tyre loads), with `--steady` the flow of every I element (speeds,
 //! currents), the outputs, and the residual (the norm of the derivatives and the
-//! largest scaled one against its tolerance). The equations are evaluated in-process
+//! largest scaled one against its tolerance). Each value carries its unit where the
+//! model's dimension check fixes it (`0.098 m`; `unit` in the JSON, `null` where
+//! unknown). The equations are evaluated in-process
 //! (the interpreter): a few evaluations need no compiled simulator.
 //!
 //! Exit codes: 0 found; 1 the model has errors, or no equilibrium exists (the message
@@ -46,11 +48,12 @@ pub struct Args {
     pub json: bool,
 }
 
-/// One named number.
+/// One named number, with its unit where the model's dimension check fixes it.
 #[derive(Serialize)]
 struct Value {
     name: String,
     value: f64,
+    unit: Option<String>,
 }
 
 /// The report, as printed and as JSON.
@@ -177,6 +180,16 @@ fn report(
     model.instrumented(args.at, &found.x, k, &mut dx, &mut effort, &mut flow);
     let mut y = vec![0.0; info.outputs.len()];
     model.outputs(args.at, &found.x, k, &mut y);
+    let units = &info.units;
+    let unit_of = |us: &[Option<String>], i: usize| us.get(i).cloned().flatten();
+    let bond_unit = |b: usize, var: &str| {
+        let u = units.bonds.get(b)?;
+        if var == "e" {
+            u.effort.clone()
+        } else {
+            u.flow.clone()
+        }
+    };
     let per_element = |kind: ElementKind, values: &[f64], var: &str| -> Vec<Value> {
         info.elements
             .iter()
@@ -186,6 +199,7 @@ fn report(
                 Some(Value {
                     name: format!("{}.{var}", e.name),
                     value: values[b],
+                    unit: bond_unit(b, var),
                 })
             })
             .collect()
@@ -198,9 +212,11 @@ fn report(
             .states
             .iter()
             .zip(&found.x)
-            .map(|(s, v)| Value {
+            .enumerate()
+            .map(|(i, (s, v))| Value {
                 name: s.name.clone(),
                 value: *v,
+                unit: unit_of(&units.states, i),
             })
             .collect(),
         forces: per_element(ElementKind::C, &effort, "e"),
@@ -213,18 +229,22 @@ fn report(
             .outputs
             .iter()
             .zip(&y)
-            .map(|(o, v)| Value {
+            .enumerate()
+            .map(|(i, (o, v))| Value {
                 name: o.clone(),
                 value: *v,
+                unit: unit_of(&units.outputs, i),
             })
             .collect(),
         parameters: info
             .parameters
             .iter()
             .zip(k)
-            .map(|(p, v)| Value {
+            .enumerate()
+            .map(|(i, (p, v))| Value {
                 name: p.name.clone(),
                 value: *v,
+                unit: unit_of(&units.parameters, i),
             })
             .collect(),
         residual_norm: found.residual_norm,
@@ -253,7 +273,12 @@ fn render(r: &Report) -> String {
             .max()
             .unwrap_or(0);
         for v in values {
-            let _ = writeln!(s, "  {:<width$}  {}", v.name, v.value);
+            // A dimensionless value ("1") is written bare, as in the CSV headers.
+            let unit = match v.unit.as_deref() {
+                Some(u) if u != "1" => format!(" {u}"),
+                _ => String::new(),
+            };
+            let _ = writeln!(s, "  {:<width$}  {}{unit}", v.name, v.value);
         }
     };
     section(&mut s, "states", &r.states);

@@ -26,6 +26,21 @@ fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), sci)
 }
 
+/// An energy (activity, work) with the report's unit when it has one: `2.8456e3 J`.
+fn energy(r: &ActivityReport, v: f64) -> String {
+    match &r.energy_unit {
+        Some(u) => format!("{} {u}", sci(v)),
+        None => sci(v),
+    }
+}
+
+/// ` [J]` after a column or section title when the report has an energy unit.
+fn energy_suffix(r: &ActivityReport) -> String {
+    r.energy_unit
+        .as_ref()
+        .map_or_else(String::new, |u| format!(" [{u}]"))
+}
+
 /// A section of the full report, as named on the command line (`--section groups`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Section {
@@ -99,7 +114,7 @@ fn write_summary(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
         r.t_from,
         r.t_to,
         r.threshold,
-        sci(r.total_activity)
+        energy(r, r.total_activity)
     )?;
     // Groups with the same elements (an alias of a nested group) are shown once.
     let shown: Vec<&GroupActivity> = r
@@ -169,14 +184,14 @@ fn write_summary(r: &ActivityReport, s: &mut String) -> std::fmt::Result {
             "  {:>2}. {}{ends}: {}, {:.2}%",
             b.rank,
             b.name,
-            sci(b.activity),
+            energy(r, b.activity),
             100.0 * b.share
         )?;
     }
     writeln!(
         s,
         "power balance residual {} (relative {})",
-        sci(r.power.residual),
+        energy(r, r.power.residual),
         sci(r.power.relative_residual)
     )?;
     if !r.warnings.is_empty() {
@@ -242,21 +257,51 @@ fn write_report(
             .max()
             .unwrap_or(4)
             .max(4);
+        // The effort and flow units, where the model's dimension check knows them.
+        let with_units = r
+            .bonds
+            .iter()
+            .any(|b| b.effort_unit.is_some() || b.flow_unit.is_some());
+        let unit = |u: &Option<String>| u.clone().unwrap_or_else(|| "-".to_string());
+        let wu = r
+            .bonds
+            .iter()
+            .map(|b| unit(&b.effort_unit).chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(6);
+        let units_column = |effort: &str, flow: &str| {
+            if with_units {
+                format!("  {effort:<wu$}  {flow}")
+            } else {
+                String::new()
+            }
+        };
+        let suffix = energy_suffix(r);
+        let (activity, work) = (format!("activity{suffix}"), format!("work{suffix}"));
+        let wa = activity.len().max(11);
         writeln!(
             s,
-            "{:>4}  {:<w$}  {:<we$}  {:>11}  {:>7}  {:>11}",
-            "rank", "bond", "ends", "activity", "share", "work"
+            "{:>4}  {:<w$}  {:<we$}  {:>wa$}  {:>7}  {:>wa$}{}",
+            "rank",
+            "bond",
+            "ends",
+            activity,
+            "share",
+            work,
+            units_column("effort", "flow")
         )?;
         for b in &r.bonds {
             writeln!(
                 s,
-                "{:>4}  {:<w$}  {:<we$}  {:>11}  {:>6.2}%  {:>11}",
+                "{:>4}  {:<w$}  {:<we$}  {:>wa$}  {:>6.2}%  {:>wa$}{}",
                 b.rank,
                 b.name,
                 format!("{} -> {}", b.from, b.to),
                 sci(b.activity),
                 100.0 * b.share,
-                sci(b.work)
+                sci(b.work),
+                units_column(&unit(&b.effort_unit), &unit(&b.flow_unit))
             )?;
         }
     }
@@ -269,7 +314,7 @@ fn write_report(
                 "{}-junction {} (A_max {}){}",
                 j.kind.symbol(),
                 j.junction,
-                sci(j.max_activity),
+                energy(r, j.max_activity),
                 if j.idle { ", idle" } else { "" }
             )?;
             let w = j.bonds.iter().map(|b| b.bond.len()).max().unwrap_or(0);
@@ -280,7 +325,7 @@ fn write_report(
                     "    {:<w$}  to {:<wo$}  A {}  RA {}{}",
                     b.bond,
                     b.other_end,
-                    sci(b.activity),
+                    energy(r, b.activity),
                     fmt_ra(b.ra),
                     if b.inactive { "  inactive" } else { "" }
                 )?;
@@ -493,7 +538,7 @@ fn write_report(
 
     if want(Section::Power) {
         let p = &r.power;
-        writeln!(s, "\n== Power balance ==")?;
+        writeln!(s, "\n== Power balance{} ==", energy_suffix(r))?;
         for src in &p.sources {
             writeln!(
                 s,

@@ -19,6 +19,11 @@ pub struct ActivityReport {
     pub threshold: f64,
     /// Sum of the activities of all bonds.
     pub total_activity: f64,
+    /// The unit of every activity, work and energy in the report (`"J"`) when the
+    /// model's units were checked (effort x flow is then W on every bond); `null` for
+    /// a model without units.
+    #[serde(default)]
+    pub energy_unit: Option<String>,
     /// Every bond, ranked by activity (largest first).
     pub bonds: Vec<BondActivity>,
     /// Every junction with the relative activity of each bond it touches, in element
@@ -78,6 +83,13 @@ pub struct BondActivity {
     /// `integral e f dt`, positive along the half arrow.
     pub work: f64,
     pub net_flow: NetFlow,
+    /// The unit of the bond's effort (`N`, `V`) where the model's dimension check
+    /// fixes it (`ModelInfo::units.bonds`), else `null`.
+    #[serde(default)]
+    pub effort_unit: Option<String>,
+    /// The unit of the bond's flow (`m/s`, `A`), likewise.
+    #[serde(default)]
+    pub flow_unit: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
