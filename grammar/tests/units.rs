@@ -4,7 +4,9 @@
 //!   `// expect: error: ...` line it must report; the snapshot pins the rest.
 //! - Every bundled model (`models/`, `codegen/example/models/`) checks clean under
 //!   the strict policy, and the models in `models/` carry a unit on every parameter.
-//! - The checked units reach `ModelInfo` (states, outputs, parameters).
+//! - The checked units reach `ModelInfo` (states, outputs, parameters, bonds).
+//! - A table file's header units (`t [s], v [m/s]`) are checked against the
+//!   declaration, or declare the columns' units.
 //! - `units warn;` turns the contradictions into warnings.
 
 use bgc_lang::driver::{front_end, Until};
@@ -129,6 +131,16 @@ fn checked_units_reach_the_model_info() {
         ]
     );
     assert_eq!(info.units.parameters[1].as_deref(), Some("N/m"));
+    // Every bond's effort and flow: a force and a velocity in the mechanical msd.
+    assert_eq!(info.units.bonds.len(), info.bonds.len());
+    for (bond, units) in info.bonds.iter().zip(&info.units.bonds) {
+        assert_eq!(
+            (units.effort.as_deref(), units.flow.as_deref()),
+            (Some("N"), Some("m/s")),
+            "bond {}",
+            bond.name
+        );
+    }
     // The domains fall out: electrical (V, A) in the RLC circuit.
     let out = front_end(std::path::Path::new("../models/rlc.bg"), &[], Until::System);
     let info = &out.system.expect("rlc compiles").info;
@@ -139,6 +151,50 @@ fn checked_units_reach_the_model_info() {
         .map(|u| u.clone().unwrap_or_default())
         .collect();
     assert_eq!(units, ["A", "V", "C"]);
+    let bonds: Vec<_> = info.units.bonds.iter().map(|b| (b.effort.clone(), b.flow.clone())).collect();
+    assert!(bonds.iter().all(|b| *b == (Some("V".into()), Some("A".into()))), "{bonds:?}");
+}
+
+/// A table file whose header carries the declared units passes (after a comment
+/// line); an undeclared table takes its columns' units from the header, so the
+/// checker then refuses a use of the wrong dimension.
+#[test]
+fn a_table_file_header_declares_or_confirms_its_units() {
+    let dir = std::env::temp_dir().join(format!("bgc-units-header-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("speed.csv"), "# measured\ntime [s], v [m/s]\n0, 0\n10, 5\n").unwrap();
+    // The table drives a damper (N·s/m) through `source`, or an inertia (kg).
+    let model = |declaration: &str, source: &str, load: &str| {
+        let path = dir.join("cart.bg");
+        std::fs::write(
+            &path,
+            format!(
+                "model cart {{\n    param m = 100 [kg];\n    param c = 10 [N*s/m];\n    \
+                 table speed = \"speed.csv\"{declaration};\n    {source} drive = speed(t);\n    \
+                 1 v;\n    {load};\n    drive -> v;\n    v -> load;\n}}\n"
+            ),
+        )
+        .unwrap();
+        front_end(&path, &[], Until::System)
+    };
+    // Declared as the header says: clean.
+    let out = model(" [s, m/s]", "MSf", "R load = c");
+    assert!(!out.has_errors(), "{}", out.rendered());
+    // Undeclared: the header's units are the table's; a flow source takes m/s ...
+    let out = model("", "MSf", "R load = c");
+    assert!(!out.has_errors(), "{}", out.rendered());
+    // ... and as an effort pushing an inertia it is refused: with an effort in m/s the
+    // inertance would be m/N, not the kg of `m` (without the header's units the table
+    // would take any dimension, and this model would pass).
+    let out = model("", "MSe", "I load = m");
+    let rendered = out.rendered();
+    assert!(out.has_errors(), "{rendered}");
+    assert!(
+        rendered.contains("`m` is kg but the inertance of I `load` (effort·time/flow) is m/N"),
+        "{rendered}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

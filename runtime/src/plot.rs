@@ -58,20 +58,7 @@ pub fn axis_label(name: &str, unit: Option<&str>) -> String {
     }
 }
 
-/// Splits a CSV header `x_body [m]` into the name and the unit; a header without a
-/// bracketed unit at its end is all name.
-pub fn split_unit(header: &str) -> (String, Option<String>) {
-    let h = header.trim();
-    if let Some(open) = h.rfind(" [") {
-        if h.ends_with(']') {
-            let unit = &h[open + 2..h.len() - 1];
-            if !unit.is_empty() {
-                return (h[..open].trim_end().to_string(), Some(unit.to_string()));
-            }
-        }
-    }
-    (h.to_string(), None)
-}
+pub use crate::text::split_unit;
 
 /// The text with control and bidirectional-formatting characters written as
 /// `\u{XXXX}`: XML cannot hold the first, and the second would show the reader text

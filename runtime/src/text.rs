@@ -39,3 +39,19 @@ mod tests {
         assert!(is_bidi_control('\u{2067}') && !is_bidi_control('a'));
     }
 }
+
+/// Splits a CSV header `x_body [m]` into the name and the unit; a header without a
+/// bracketed unit at its end is all name (`a[1]` is a name: the unit needs the space).
+/// The one reader of unit headers: `bgc plot` and the table files of models use it.
+pub fn split_unit(header: &str) -> (String, Option<String>) {
+    let h = header.trim();
+    if let Some(open) = h.rfind(" [") {
+        if h.ends_with(']') {
+            let unit = &h[open + 2..h.len() - 1];
+            if !unit.is_empty() {
+                return (h[..open].trim_end().to_string(), Some(unit.to_string()));
+            }
+        }
+    }
+    (h.to_string(), None)
+}

@@ -12,7 +12,7 @@ mod names;
 mod resolve;
 
 use super::graph::*;
-use super::table::parse_csv;
+use super::table::{parse_csv, CsvTable};
 use crate::diagnostic::{has_errors, Diagnostic, FileId, Sources, Span};
 use crate::expr::{semantics, Expr, Func};
 use crate::parse::ast::{self, LawSyntax, Segment, Stmt, TableSource};

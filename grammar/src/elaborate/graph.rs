@@ -189,5 +189,9 @@ pub struct Table {
     /// `x unit, y unit` as written (`table v = "v.csv" [s, m/s];`).
     #[serde(default)]
     pub unit: Option<String>,
+    /// A table file's header fields as written (`t [s]`, `v [m/s]`), with their spans
+    /// in the file; empty for an inline table or a file without a header.
+    #[serde(default)]
+    pub header: Vec<(String, Span)>,
     pub span: Span,
 }

@@ -2,11 +2,38 @@
 //! with strictly increasing `x`. Errors point at the CSV line; at most
 //! [`MAX_ROW_ERRORS`] rows are reported (a file that is not a table at all, such as
 //! `/etc/passwd`, is not quoted line by line), and the renderer clips long lines.
+//! The header's fields are kept with their spans: a header `t [s], v [m/s]` carries
+//! units, which the units stage checks against the declaration's.
 
 /// Bad rows reported per table; the last report counts the rest.
 pub const MAX_ROW_ERRORS: usize = 3;
 
 use crate::diagnostic::{Diagnostic, FileId, Span};
+
+/// A table read from CSV text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CsvTable {
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    /// The header line's fields, trimmed, with their spans in the file (empty: no
+    /// header).
+    pub header: Vec<(String, Span)>,
+}
+
+/// The fields of a CSV line starting at byte `start` of `file`, trimmed, with their
+/// spans.
+fn fields_with_spans(file: FileId, line: &str, start: usize) -> Vec<(String, Span)> {
+    let mut out = Vec::new();
+    let mut at = start;
+    for field in line.split(',') {
+        let lead = field.len() - field.trim_start().len();
+        let text = field.trim();
+        let from = at + lead;
+        out.push((text.to_string(), Span::new(file, from, from + text.len())));
+        at += field.len() + 1;
+    }
+    out
+}
 
 /// Parses CSV text of file `file`. `decl` is the table declaration (for "no rows").
 pub fn parse_csv(
@@ -14,9 +41,10 @@ pub fn parse_csv(
     text: &str,
     decl: Span,
     name: &str,
-) -> Result<(Vec<f64>, Vec<f64>), Vec<Diagnostic>> {
+) -> Result<CsvTable, Vec<Diagnostic>> {
     let mut xs = Vec::new();
     let mut ys = Vec::new();
+    let mut header = Vec::new();
     let mut diags = Vec::new();
     let mut prev_line: Option<Span> = None;
     let mut offset = 0usize;
@@ -62,7 +90,7 @@ pub fn parse_csv(
                 "not finite",
             )),
             // A first line that is not two numbers is the header.
-            None if was_first => {}
+            None if was_first => header = fields_with_spans(file, line, start),
             None => diags.push(
                 Diagnostic::error(
                     format!("table `{name}`: malformed row"),
@@ -90,7 +118,7 @@ pub fn parse_csv(
         ));
     }
     if diags.is_empty() {
-        Ok((xs, ys))
+        Ok(CsvTable { xs, ys, header })
     } else {
         Err(diags)
     }
@@ -104,9 +132,15 @@ mod tests {
     fn header_rows_and_errors() {
         let f = FileId(0);
         let d = Span::new(f, 0, 0);
-        let (xs, ys) = parse_csv(f, "t_s,torque_Nm\n0,0\n0.3,11000\r\n\n3,5\n", d, "t").unwrap();
-        assert_eq!(xs, vec![0.0, 0.3, 3.0]);
-        assert_eq!(ys, vec![0.0, 11000.0, 5.0]);
+        let t = parse_csv(f, "t_s, torque_Nm\n0,0\n0.3,11000\r\n\n3,5\n", d, "t").unwrap();
+        assert_eq!(t.xs, vec![0.0, 0.3, 3.0]);
+        assert_eq!(t.ys, vec![0.0, 11000.0, 5.0]);
+        let header: Vec<(&str, u32, u32)> = t
+            .header
+            .iter()
+            .map(|(text, sp)| (text.as_str(), sp.start, sp.end))
+            .collect();
+        assert_eq!(header, [("t_s", 0, 3), ("torque_Nm", 5, 14)]);
         let e = parse_csv(f, "x,y\n0,0\n1,2,3\n", d, "t").unwrap_err();
         assert_eq!(e.len(), 1);
         assert_eq!((e[0].primary.span.start, e[0].primary.span.end), (8, 13));

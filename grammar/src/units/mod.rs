@@ -448,6 +448,103 @@ fn table_units(text: &str) -> Result<(Unit, Unit), UnitError> {
     Ok((xu, yu))
 }
 
+/// A unit written in a table file's header (`v [m/s]`): the unit, its text and where.
+struct HeaderUnit {
+    unit: Unit,
+    text: String,
+    name: String,
+    span: Span,
+}
+
+/// The units a table file's two-field header gives its columns (`t [s], v [m/s]`);
+/// a unit that does not parse is a diagnostic at its place in the file.
+fn header_units(
+    t: &crate::elaborate::Table,
+    policy: UnitsPolicy,
+    diags: &mut Vec<Diagnostic>,
+) -> [Option<HeaderUnit>; 2] {
+    let mut out = [None, None];
+    if t.header.len() != 2 {
+        return out;
+    }
+    for (i, (field, span)) in t.header.iter().enumerate() {
+        let (name, Some(text)) = bgc_runtime::text::split_unit(field) else {
+            continue;
+        };
+        // The unit sits just before the field's closing `]`.
+        let end = span.end as usize - 1;
+        let at = Span::new(span.file, end - text.len(), end);
+        match parse_unit(&text) {
+            Ok(unit) => {
+                out[i] = Some(HeaderUnit {
+                    unit,
+                    text,
+                    name,
+                    span: at,
+                })
+            }
+            Err(e) => {
+                let place = Span::new(
+                    at.file,
+                    at.start as usize + e.start,
+                    at.start as usize + e.end.max(e.start + 1),
+                );
+                let message = format!("table `{}`: {}", t.name, e.message);
+                let mut d = match policy {
+                    UnitsPolicy::Strict => Diagnostic::error(message, place, "in this unit"),
+                    UnitsPolicy::Warn => Diagnostic::warning(message, place, "in this unit"),
+                };
+                if let Some(n) = e.note {
+                    d = d.with_note(n);
+                }
+                diags.push(d);
+            }
+        }
+    }
+    out
+}
+
+/// The diagnostic when a table file's header gives column `i` another unit than the
+/// declaration (another dimension, or the same dimension at another scale: the numbers
+/// would be read as something they are not).
+fn header_mismatch(
+    t: &crate::elaborate::Table,
+    i: usize,
+    header: &HeaderUnit,
+    declared: &Unit,
+    declared_text: &str,
+    policy: UnitsPolicy,
+) -> Option<Diagnostic> {
+    let column = ["x (first)", "y (second)"][i];
+    let why = if header.unit.dim != declared.dim {
+        format!(
+            "is {} where the declaration's `{declared_text}` is {}",
+            header.unit.dim, declared.dim
+        )
+    } else if (header.unit.scale / declared.scale - 1.0).abs() > 1e-12 {
+        // Six significant digits: the factor, not its last binary digits.
+        let factor = header.unit.scale / declared.scale;
+        format!("is {factor:.6e} times the declaration's `{declared_text}`")
+    } else {
+        return None;
+    };
+    let message = format!(
+        "table `{}`: the file's header gives the {column} column `{}` the unit `{}`, which {why}",
+        t.name, header.name, header.text
+    );
+    let d = match policy {
+        UnitsPolicy::Strict => Diagnostic::error(message, header.span, "the file's unit"),
+        UnitsPolicy::Warn => Diagnostic::warning(message, header.span, "the file's unit"),
+    };
+    Some(
+        d.with_label(t.span, format!("declared `{declared_text}` here"))
+            .with_note(format!(
+                "write `{declared_text}` in the file's header if its numbers are in it, \
+                 or convert the column (the values are used as written)"
+            )),
+    )
+}
+
 /// Where `unit` is written inside the declaration at `span` (the declaration itself
 /// when it cannot be found).
 fn unit_span(sources: &Sources, span: Span, unit: &str) -> Span {
@@ -548,14 +645,29 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
     }
     for t in &g.tables {
         let columns = t.unit.as_deref().map(|u| (u, table_units(u)));
+        let header = header_units(t, policy, &mut c.diags);
         let pair = match columns {
-            Some((_, Ok((x, y)))) => (fixed(x.dim), fixed(y.dim)),
+            Some((text, Ok((x, y)))) => {
+                let declared: Vec<&str> = text.split(',').map(str::trim).collect();
+                for (i, (unit, declared_unit)) in [x, y].iter().zip(&declared).enumerate() {
+                    if let Some(h) = &header[i] {
+                        if let Some(d) = header_mismatch(t, i, h, unit, declared_unit, policy) {
+                            c.diags.push(d);
+                        }
+                    }
+                }
+                (fixed(x.dim), fixed(y.dim))
+            }
             Some((text, Err(e))) => {
                 c.diags
                     .push(unit_diagnostic(sources, t.span, text, &e, policy));
                 (c.fresh(), c.fresh())
             }
-            None => (c.fresh(), c.fresh()),
+            // Undeclared: the file's header, where it gives a unit, is the declaration.
+            None => {
+                let [x, y] = header.map(|h| h.map(|h| fixed(h.unit.dim)));
+                (x.unwrap_or_else(|| c.fresh()), y.unwrap_or_else(|| c.fresh()))
+            }
         };
         c.tables.push(pair);
     }

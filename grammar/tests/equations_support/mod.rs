@@ -204,6 +204,7 @@ impl Builder {
             xs: points.iter().map(|p| p.0).collect(),
             ys: points.iter().map(|p| p.1).collect(),
             unit: None,
+            header: Vec::new(),
             span,
         });
         self.g.tables.len() - 1

@@ -215,19 +215,31 @@ impl El<'_> {
                 let full = format!("{}{}", self.prefix_of(scope), n);
                 let rows = match source {
                     TableSource::File { path, span: ps } => self.load_csv(path, *ps, *span, &full),
-                    TableSource::Inline(rows) => self.inline_table(rows, scope, *span, &full),
+                    TableSource::Inline(rows) => {
+                        self.inline_table(rows, scope, *span, &full)
+                            .map(|(xs, ys)| CsvTable {
+                                xs,
+                                ys,
+                                header: Vec::new(),
+                            })
+                    }
                 };
                 let id = self.tables.len();
                 if self
                     .declare(scope, &n, Entity::Table(id), name.span)
                     .is_some()
                 {
-                    let (xs, ys) = rows.unwrap_or((vec![0.0], vec![0.0]));
+                    let rows = rows.unwrap_or(CsvTable {
+                        xs: vec![0.0],
+                        ys: vec![0.0],
+                        header: Vec::new(),
+                    });
                     self.tables.push(Table {
                         name: full,
-                        xs,
-                        ys,
+                        xs: rows.xs,
+                        ys: rows.ys,
                         unit: unit.clone(),
+                        header: rows.header,
                         span: *span,
                     });
                 }
@@ -648,7 +660,7 @@ impl El<'_> {
         path_span: Span,
         decl: Span,
         name: &str,
-    ) -> Option<(Vec<f64>, Vec<f64>)> {
+    ) -> Option<CsvTable> {
         let full = self.file_dir(path_span.file).join(path);
         match self
             .reader
