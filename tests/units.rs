@@ -2,7 +2,7 @@
 //! density refused as a mass density), `bgc --unit-check warn`, and units in the outputs.
 
 mod common;
-use common::{bgc, temp_dir, text};
+use common::{bgc, json_of, temp_dir, text};
 
 const RAIL: [&str; 8] = [
     "beam",
@@ -147,5 +147,116 @@ fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let drawn = std::fs::read_to_string(&svg).unwrap();
     assert!(drawn.contains("v_x [m/s]") && drawn.contains("time [s]"), "{drawn}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `(effort unit, flow unit)` of every bond of an activity report, and its energy unit.
+fn report_units(args: &[&str]) -> (Option<String>, Vec<(String, Option<String>, Option<String>)>) {
+    let report: serde_json::Value = json_of(&bgc(args));
+    let unit = |v: &serde_json::Value| v.as_str().map(String::from);
+    let bonds = report["bonds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| {
+            (
+                b["name"].as_str().unwrap().to_string(),
+                unit(&b["effort_unit"]),
+                unit(&b["flow_unit"]),
+            )
+        })
+        .collect();
+    (unit(&report["energy_unit"]), bonds)
+}
+
+#[test]
+fn the_activity_report_carries_energy_and_bond_units() {
+    // The compiled msd (codegen's ModelInfo): forces and velocities, activities in J.
+    let (energy, bonds) = report_units(&["activity", "models/msd.bg", "--json"]);
+    assert_eq!(energy.as_deref(), Some("J"));
+    assert_eq!(bonds.len(), 4);
+    for (name, effort, flow) in &bonds {
+        assert_eq!(
+            (effort.as_deref(), flow.as_deref()),
+            (Some("N"), Some("m/s")),
+            "{name}"
+        );
+    }
+    // The interpreted RLC circuit: volts and amperes.
+    let (energy, bonds) = report_units(&["activity", "models/rlc.bg", "--interpret", "--json"]);
+    assert_eq!(energy.as_deref(), Some("J"));
+    assert!(!bonds.is_empty());
+    for (name, effort, flow) in &bonds {
+        assert_eq!(
+            (effort.as_deref(), flow.as_deref()),
+            (Some("V"), Some("A")),
+            "{name}"
+        );
+    }
+    // The text says it too: the summary's energies and the bonds section's columns.
+    let out = bgc(&["activity", "models/msd.bg", "--interpret", "--section", "bonds"]);
+    let report = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(report.contains("total activity") && report.contains(" J\n"), "{report}");
+    assert!(report.contains("activity [J]") && report.contains("effort  flow"), "{report}");
+    assert!(
+        report.lines().any(|l| l.contains("force->v") && l.ends_with("N       m/s")),
+        "{report}"
+    );
+}
+
+#[test]
+fn equilibrium_values_carry_their_units() {
+    let v: serde_json::Value = json_of(&bgc(&["equilibrium", "models/msd.bg", "--json"]));
+    let unit_of = |section: &str, name: &str| {
+        v[section]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["name"] == name)
+            .unwrap_or_else(|| panic!("no {name} in {section}"))["unit"]
+            .as_str()
+            .map(String::from)
+    };
+    assert_eq!(unit_of("states", "spring.q").as_deref(), Some("m"));
+    assert_eq!(unit_of("forces", "spring.e").as_deref(), Some("N"));
+    assert_eq!(unit_of("outputs", "velocity").as_deref(), Some("m/s"));
+    assert_eq!(unit_of("parameters", "k").as_deref(), Some("N/m"));
+    let out = bgc(&["equilibrium", "models/msd.bg"]);
+    let report = text(&out.stdout);
+    assert!(
+        report.lines().any(|l| l.trim_start().starts_with("spring.e") && l.ends_with(" N")),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_sweep_records_its_columns_units_in_sweep_json_and_keeps_bare_names() {
+    let dir = temp_dir("units", "sweep");
+    let out = bgc(&[
+        "sweep",
+        "models/msd.bg",
+        "--interpret",
+        "--grid",
+        "k=100,200",
+        "--metric",
+        "max_abs:x",
+        "--metric",
+        "rms:velocity",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let points = std::fs::read_to_string(dir.join("points.csv")).unwrap();
+    assert_eq!(
+        points.lines().next().unwrap(),
+        "point,k,max_abs:x,rms:velocity,steps,status,error"
+    );
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(
+        record["units"],
+        serde_json::json!({"k": "N/m", "max_abs:x": "m", "rms:velocity": "m/s"})
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

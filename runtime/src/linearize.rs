@@ -115,6 +115,10 @@ pub struct Participation {
     pub state: String,
     /// `|p_i|`, normalised so that the factors of a mode sum to 1.
     pub factor: f64,
+    /// The state's unit (`m`, `N·s`) where the model's dimension check fixes it: what
+    /// the mode moves (the factor itself is dimensionless).
+    #[serde(default)]
+    pub unit: Option<String>,
 }
 
 /// One eigenvalue (or conjugate pair) of the linearised model.
@@ -630,6 +634,7 @@ pub fn modes(info: &ModelInfo, a: &DMatrix<f64>) -> Result<Vec<Mode>, LinearizeE
                 .map(|&i| Participation {
                     state: info.states[i].name.clone(),
                     factor: shape[i],
+                    unit: info.units.states.get(i).cloned().flatten(),
                 })
                 .collect(),
             shape,

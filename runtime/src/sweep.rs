@@ -29,7 +29,11 @@
 //!   model; the same for the reference model when there is one), the bgc version, the command, the grids, `--set`, threshold, solver method
 //!   and tolerances, metrics, shard, and once complete a summary: points valid /
 //!   invalid / unmeasured / failed per group and, for a two-parameter grid, the
-//!   threshold line (`boundary`, in parameter values).
+//!   threshold line (`boundary`, in parameter values). `units` gives the unit of every
+//!   `points.csv` column that has one (the swept parameters as the model declares
+//!   them, `max_abs:`/`rms:`/`final:` metrics in their output's unit, `rs:` in the
+//!   output's unit times s, `rs_normalised:` dimensionless), since `points.csv`
+//!   keeps the parameters under their bare names.
 //! - For a two-parameter grid, `map_<group>.svg` per group ([`map`]); the pivot table
 //!   of each group is printed on standard output.
 //!
@@ -64,9 +68,9 @@ use std::time::{Duration, Instant};
 use clap::Args;
 
 use crate::cli::{parse_overrides, InitArg, SimulateArgs, SolverArgs};
-use crate::model::Model;
+use crate::model::{Model, ModelInfo};
 use files::{Description, ModelRecord, PointsFileRecord, Shard, SolverRecord, SweepRecord};
-use point::{Evaluator, Metric};
+use point::{Evaluator, Metric, MetricKind};
 
 /// Options of `sweep`.
 #[derive(Args, Clone, Debug, PartialEq)]
@@ -147,6 +151,46 @@ fn usage(message: &str) -> ExitCode {
 fn io_error(message: &str) -> ExitCode {
     eprintln!("error: {message}");
     ExitCode::from(1)
+}
+
+/// The units of the swept parameters and of the metrics, where the model's dimension
+/// check knows them: a metric of an output is in the output's unit (`max_abs`,
+/// `rms`, `final`), a residual sum in the output's unit times s, a normalised one
+/// is dimensionless.
+fn column_units(
+    info: &ModelInfo,
+    parameters: &[String],
+    metrics: &[Metric],
+) -> std::collections::BTreeMap<String, String> {
+    let mut units = std::collections::BTreeMap::new();
+    let known = |u: Option<&Option<String>>| u.cloned().flatten();
+    for name in parameters {
+        let unit = info
+            .parameter_index(name)
+            .and_then(|i| known(info.units.parameters.get(i)));
+        if let Some(u) = unit {
+            units.insert(name.clone(), u);
+        }
+    }
+    for m in metrics {
+        let signal = match m.signal {
+            point::Signal::State(i) => known(info.units.states.get(i)),
+            point::Signal::Output(i) => known(info.units.outputs.get(i)),
+        };
+        let unit = match m.kind {
+            MetricKind::RsNormalised => Some("1".to_string()),
+            MetricKind::Rs => signal.map(|u| match u.as_str() {
+                "1" => "s".to_string(),
+                _ if u.contains('/') => format!("({u})·s"),
+                _ => format!("{u}·s"),
+            }),
+            MetricKind::MaxAbs | MetricKind::Rms | MetricKind::Final => signal,
+        };
+        if let Some(u) = unit {
+            units.insert(m.column(), u);
+        }
+    }
+    units
 }
 
 /// The run options every point shares, as the simulate arguments the `activity`
@@ -316,6 +360,7 @@ fn plan<'a>(
         shard,
         complete: false,
         summary: None,
+        units: column_units(info, &points.names, &metrics),
     };
     let indices: Vec<usize> = (0..points.values.len())
         .filter(|&p| shard.is_none_or(|s| s.owns(p)))

@@ -169,6 +169,10 @@ pub struct SweepRecord {
     /// Every point of the folder is in `points.csv`.
     pub complete: bool,
     pub summary: Option<Summary>,
+    /// The unit of every `points.csv` column that has one (the swept parameters and
+    /// the metrics), by column name; `points.csv` keeps the bare names.
+    #[serde(default)]
+    pub units: std::collections::BTreeMap<String, String>,
 }
 
 pub const FORMAT: u32 = 1;
