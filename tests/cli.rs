@@ -116,7 +116,14 @@ fn simulate_writes_the_closed_form_step_response() {
     // `--plain-header`: the bare names scripts look columns up by.
     assert_eq!(
         header.iter().collect::<Vec<_>>(),
-        ["time", "mass.p", "spring.q", "x", "velocity", "spring_force"]
+        [
+            "time",
+            "mass.p",
+            "spring.q",
+            "x",
+            "velocity",
+            "spring_force"
+        ]
     );
     let column = |name: &str| header.iter().position(|h| h == name).unwrap();
     let (t_col, x_col) = (column("time"), column("x"));

@@ -107,7 +107,13 @@ fn simulated_header(args: &[&str]) -> (Vec<String>, Vec<f64>) {
 
 #[test]
 fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
-    let run = ["simulate", "models/truck.bg", "--interpret", "--t-end", "0.02"];
+    let run = [
+        "simulate",
+        "models/truck.bg",
+        "--interpret",
+        "--t-end",
+        "0.02",
+    ];
     let (header, _) = simulated_header(&[&run[..], &["--dt", "0.01"]].concat());
     assert_eq!(header[0], "time [s]");
     for expected in [
@@ -119,7 +125,10 @@ fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
         // Dimensionless (rad): the bare name.
         "pitch",
     ] {
-        assert!(header.iter().any(|h| h == expected), "no `{expected}` in {header:?}");
+        assert!(
+            header.iter().any(|h| h == expected),
+            "no `{expected}` in {header:?}"
+        );
     }
     // `--columns` takes the bare names (or the headers as written); `--plain-header`
     // gives the bare names back, with the same numbers.
@@ -146,12 +155,20 @@ fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let drawn = std::fs::read_to_string(&svg).unwrap();
-    assert!(drawn.contains("v_x [m/s]") && drawn.contains("time [s]"), "{drawn}");
+    assert!(
+        drawn.contains("v_x [m/s]") && drawn.contains("time [s]"),
+        "{drawn}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// `(effort unit, flow unit)` of every bond of an activity report, and its energy unit.
-fn report_units(args: &[&str]) -> (Option<String>, Vec<(String, Option<String>, Option<String>)>) {
+fn report_units(
+    args: &[&str],
+) -> (
+    Option<String>,
+    Vec<(String, Option<String>, Option<String>)>,
+) {
     let report: serde_json::Value = json_of(&bgc(args));
     let unit = |v: &serde_json::Value| v.as_str().map(String::from);
     let bonds = report["bonds"]
@@ -194,13 +211,27 @@ fn the_activity_report_carries_energy_and_bond_units() {
         );
     }
     // The text says it too: the summary's energies and the bonds section's columns.
-    let out = bgc(&["activity", "models/msd.bg", "--interpret", "--section", "bonds"]);
+    let out = bgc(&[
+        "activity",
+        "models/msd.bg",
+        "--interpret",
+        "--section",
+        "bonds",
+    ]);
     let report = text(&out.stdout);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(report.contains("total activity") && report.contains(" J\n"), "{report}");
-    assert!(report.contains("activity [J]") && report.contains("effort  flow"), "{report}");
     assert!(
-        report.lines().any(|l| l.contains("force->v") && l.ends_with("N       m/s")),
+        report.contains("total activity") && report.contains(" J\n"),
+        "{report}"
+    );
+    assert!(
+        report.contains("activity [J]") && report.contains("effort  flow"),
+        "{report}"
+    );
+    assert!(
+        report
+            .lines()
+            .any(|l| l.contains("force->v") && l.ends_with("N       m/s")),
         "{report}"
     );
 }
@@ -225,7 +256,9 @@ fn equilibrium_values_carry_their_units() {
     let out = bgc(&["equilibrium", "models/msd.bg"]);
     let report = text(&out.stdout);
     assert!(
-        report.lines().any(|l| l.trim_start().starts_with("spring.e") && l.ends_with(" N")),
+        report
+            .lines()
+            .any(|l| l.trim_start().starts_with("spring.e") && l.ends_with(" N")),
         "{report}"
     );
 }

@@ -151,8 +151,18 @@ fn checked_units_reach_the_model_info() {
         .map(|u| u.clone().unwrap_or_default())
         .collect();
     assert_eq!(units, ["A", "V", "C"]);
-    let bonds: Vec<_> = info.units.bonds.iter().map(|b| (b.effort.clone(), b.flow.clone())).collect();
-    assert!(bonds.iter().all(|b| *b == (Some("V".into()), Some("A".into()))), "{bonds:?}");
+    let bonds: Vec<_> = info
+        .units
+        .bonds
+        .iter()
+        .map(|b| (b.effort.clone(), b.flow.clone()))
+        .collect();
+    assert!(
+        bonds
+            .iter()
+            .all(|b| *b == (Some("V".into()), Some("A".into()))),
+        "{bonds:?}"
+    );
 }
 
 /// A table file whose header carries the declared units passes (after a comment
@@ -163,7 +173,11 @@ fn a_table_file_header_declares_or_confirms_its_units() {
     let dir = std::env::temp_dir().join(format!("bgc-units-header-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("speed.csv"), "# measured\ntime [s], v [m/s]\n0, 0\n10, 5\n").unwrap();
+    std::fs::write(
+        dir.join("speed.csv"),
+        "# measured\ntime [s], v [m/s]\n0, 0\n10, 5\n",
+    )
+    .unwrap();
     // The table drives a damper (N·s/m) through `source`, or an inertia (kg).
     let model = |declaration: &str, source: &str, load: &str| {
         let path = dir.join("cart.bg");

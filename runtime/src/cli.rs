@@ -715,7 +715,10 @@ fn column_name(info: &ModelInfo, c: Column) -> &str {
 /// The checked unit of a column (`ModelInfo::units`), when the compiler knew it and it
 /// is not dimensionless.
 fn column_unit(info: &ModelInfo, c: Column) -> Option<String> {
-    column_units(info, c).cloned().flatten().filter(|u| u != "1")
+    column_units(info, c)
+        .cloned()
+        .flatten()
+        .filter(|u| u != "1")
 }
 
 /// The entry of `ModelInfo::units` for a column (`None`: the units were not checked).

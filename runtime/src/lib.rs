@@ -56,7 +56,7 @@ pub mod sweep;
 pub mod text;
 
 pub use model::{
-    BondInfo, BondUnits, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model,
-    ModelInfo, ParameterInfo, QuantityUnits, SignalSource, StateInfo, StateKind,
+    BondInfo, BondUnits, ElementInfo, ElementKind, GroupInfo, InitialCondition, Model, ModelInfo,
+    ParameterInfo, QuantityUnits, SignalSource, StateInfo, StateKind,
 };
 pub use scalar::{Dual, Scalar};

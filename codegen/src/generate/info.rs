@@ -59,7 +59,8 @@ impl Gen<'_> {
             quote!((#n, &[#(#els),*]))
         });
         let outputs = info.outputs.iter().map(|o| str_lit(o));
-        let units = |us: &[Option<String>]| -> Vec<TokenStream> { us.iter().map(optional_str).collect() };
+        let units =
+            |us: &[Option<String>]| -> Vec<TokenStream> { us.iter().map(optional_str).collect() };
         let (state_units, output_units, param_units) = (
             units(&info.units.states),
             units(&info.units.outputs),

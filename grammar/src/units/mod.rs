@@ -666,7 +666,10 @@ pub fn check(g: &Graph, sources: &Sources, policy: UnitsPolicy) -> (Dimensions, 
             // Undeclared: the file's header, where it gives a unit, is the declaration.
             None => {
                 let [x, y] = header.map(|h| h.map(|h| fixed(h.unit.dim)));
-                (x.unwrap_or_else(|| c.fresh()), y.unwrap_or_else(|| c.fresh()))
+                (
+                    x.unwrap_or_else(|| c.fresh()),
+                    y.unwrap_or_else(|| c.fresh()),
+                )
             }
         };
         c.tables.push(pair);
