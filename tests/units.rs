@@ -162,13 +162,11 @@ fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A bond of an activity report: its name, effort unit and flow unit.
+type BondUnits = (String, Option<String>, Option<String>);
+
 /// `(effort unit, flow unit)` of every bond of an activity report, and its energy unit.
-fn report_units(
-    args: &[&str],
-) -> (
-    Option<String>,
-    Vec<(String, Option<String>, Option<String>)>,
-) {
+fn report_units(args: &[&str]) -> (Option<String>, Vec<BondUnits>) {
     let report: serde_json::Value = json_of(&bgc(args));
     let unit = |v: &serde_json::Value| v.as_str().map(String::from);
     let bonds = report["bonds"]

@@ -26,20 +26,6 @@ pub fn escape_controls(text: &str) -> String {
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn controls_and_bidi_characters_are_escaped_and_the_rest_kept() {
-        assert_eq!(
-            escape_controls("N/\u{202e}m\u{7}\nm·s"),
-            "N/\\u{202e}m\\u{0007}\nm·s"
-        );
-        assert!(is_bidi_control('\u{2067}') && !is_bidi_control('a'));
-    }
-}
-
 /// Splits a CSV header `x_body [m]` into the name and the unit; a header without a
 /// bracketed unit at its end is all name (`a[1]` is a name: the unit needs the space).
 /// The one reader of unit headers: `bgc plot` and the table files of models use it.
@@ -54,4 +40,18 @@ pub fn split_unit(header: &str) -> (String, Option<String>) {
         }
     }
     (h.to_string(), None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn controls_and_bidi_characters_are_escaped_and_the_rest_kept() {
+        assert_eq!(
+            escape_controls("N/\u{202e}m\u{7}\nm·s"),
+            "N/\\u{202e}m\\u{0007}\nm·s"
+        );
+        assert!(is_bidi_control('\u{2067}') && !is_bidi_control('a'));
+    }
 }
