@@ -2,7 +2,7 @@
 //! density refused as a mass density), `bgc --unit-check warn`, and units in the outputs.
 
 mod common;
-use common::{bgc, text};
+use common::{bgc, json_of, temp_dir, text};
 
 const RAIL: [&str; 8] = [
     "beam",
@@ -87,4 +87,207 @@ fn units_warn_lets_a_model_under_construction_through() {
         all.contains("warning: `r` is m but the modulus of TF `wheel`"),
         "{all}"
     );
+}
+
+/// The CSV header of `bgc simulate ARGS` and its first data row.
+fn simulated_header(args: &[&str]) -> (Vec<String>, Vec<f64>) {
+    let out = bgc(args);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = text(&out.stdout);
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let row = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    (header, row)
+}
+
+#[test]
+fn the_simulate_header_carries_the_checked_units_and_bare_names_select() {
+    let run = [
+        "simulate",
+        "models/truck.bg",
+        "--interpret",
+        "--t-end",
+        "0.02",
+    ];
+    let (header, _) = simulated_header(&[&run[..], &["--dt", "0.01"]].concat());
+    assert_eq!(header[0], "time [s]");
+    for expected in [
+        "v_x [m/s]",
+        "Fz_front [N]",
+        "payload_acc [m/s^2]",
+        "front.tyre.tyre.q [m]",
+        "frame.pitch_inertia.p [N·m·s]",
+        // Dimensionless (rad): the bare name.
+        "pitch",
+    ] {
+        assert!(
+            header.iter().any(|h| h == expected),
+            "no `{expected}` in {header:?}"
+        );
+    }
+    // `--columns` takes the bare names (or the headers as written); `--plain-header`
+    // gives the bare names back, with the same numbers.
+    let selected = [&run[..], &["--dt", "0.01", "--columns", "v_x,Fz_front [N]"]].concat();
+    let (header, row) = simulated_header(&selected);
+    assert_eq!(header, ["time [s]", "v_x [m/s]", "Fz_front [N]"]);
+    let (plain, plain_row) = simulated_header(&[&selected[..], &["--plain-header"]].concat());
+    assert_eq!(plain, ["time", "v_x", "Fz_front"]);
+    assert_eq!(row, plain_row);
+    // `bgc plot` reads the units back: bare names pick `v_x [m/s]` and `time [s]`.
+    let dir = temp_dir("units", "plot");
+    let (csv, svg) = (dir.join("truck.csv"), dir.join("truck.svg"));
+    let written = [&selected[..], &["-o", csv.to_str().unwrap()]].concat();
+    assert!(bgc(&written).status.success());
+    let out = bgc(&[
+        "plot",
+        csv.to_str().unwrap(),
+        "--columns",
+        "v_x",
+        "--x",
+        "time",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let drawn = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        drawn.contains("v_x [m/s]") && drawn.contains("time [s]"),
+        "{drawn}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A bond of an activity report: its name, effort unit and flow unit.
+type BondUnits = (String, Option<String>, Option<String>);
+
+/// `(effort unit, flow unit)` of every bond of an activity report, and its energy unit.
+fn report_units(args: &[&str]) -> (Option<String>, Vec<BondUnits>) {
+    let report: serde_json::Value = json_of(&bgc(args));
+    let unit = |v: &serde_json::Value| v.as_str().map(String::from);
+    let bonds = report["bonds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| {
+            (
+                b["name"].as_str().unwrap().to_string(),
+                unit(&b["effort_unit"]),
+                unit(&b["flow_unit"]),
+            )
+        })
+        .collect();
+    (unit(&report["energy_unit"]), bonds)
+}
+
+#[test]
+fn the_activity_report_carries_energy_and_bond_units() {
+    // The compiled msd (codegen's ModelInfo): forces and velocities, activities in J.
+    let (energy, bonds) = report_units(&["activity", "models/msd.bg", "--json"]);
+    assert_eq!(energy.as_deref(), Some("J"));
+    assert_eq!(bonds.len(), 4);
+    for (name, effort, flow) in &bonds {
+        assert_eq!(
+            (effort.as_deref(), flow.as_deref()),
+            (Some("N"), Some("m/s")),
+            "{name}"
+        );
+    }
+    // The interpreted RLC circuit: volts and amperes.
+    let (energy, bonds) = report_units(&["activity", "models/rlc.bg", "--interpret", "--json"]);
+    assert_eq!(energy.as_deref(), Some("J"));
+    assert!(!bonds.is_empty());
+    for (name, effort, flow) in &bonds {
+        assert_eq!(
+            (effort.as_deref(), flow.as_deref()),
+            (Some("V"), Some("A")),
+            "{name}"
+        );
+    }
+    // The text says it too: the summary's energies and the bonds section's columns.
+    let out = bgc(&[
+        "activity",
+        "models/msd.bg",
+        "--interpret",
+        "--section",
+        "bonds",
+    ]);
+    let report = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        report.contains("total activity") && report.contains(" J\n"),
+        "{report}"
+    );
+    assert!(
+        report.contains("activity [J]") && report.contains("effort  flow"),
+        "{report}"
+    );
+    assert!(
+        report
+            .lines()
+            .any(|l| l.contains("force->v") && l.ends_with("N       m/s")),
+        "{report}"
+    );
+}
+
+#[test]
+fn equilibrium_values_carry_their_units() {
+    let v: serde_json::Value = json_of(&bgc(&["equilibrium", "models/msd.bg", "--json"]));
+    let unit_of = |section: &str, name: &str| {
+        v[section]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["name"] == name)
+            .unwrap_or_else(|| panic!("no {name} in {section}"))["unit"]
+            .as_str()
+            .map(String::from)
+    };
+    assert_eq!(unit_of("states", "spring.q").as_deref(), Some("m"));
+    assert_eq!(unit_of("forces", "spring.e").as_deref(), Some("N"));
+    assert_eq!(unit_of("outputs", "velocity").as_deref(), Some("m/s"));
+    assert_eq!(unit_of("parameters", "k").as_deref(), Some("N/m"));
+    let out = bgc(&["equilibrium", "models/msd.bg"]);
+    let report = text(&out.stdout);
+    assert!(
+        report
+            .lines()
+            .any(|l| l.trim_start().starts_with("spring.e") && l.ends_with(" N")),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_sweep_records_its_columns_units_in_sweep_json_and_keeps_bare_names() {
+    let dir = temp_dir("units", "sweep");
+    let out = bgc(&[
+        "sweep",
+        "models/msd.bg",
+        "--interpret",
+        "--grid",
+        "k=100,200",
+        "--metric",
+        "max_abs:x",
+        "--metric",
+        "rms:velocity",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let points = std::fs::read_to_string(dir.join("points.csv")).unwrap();
+    assert_eq!(
+        points.lines().next().unwrap(),
+        "point,k,max_abs:x,rms:velocity,steps,status,error"
+    );
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(
+        record["units"],
+        serde_json::json!({"k": "N/m", "max_abs:x": "m", "rms:velocity": "m/s"})
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
