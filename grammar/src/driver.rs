@@ -146,13 +146,38 @@ pub fn compile_file_tracked(
     consts: &[(String, f64)],
     files: &mut Vec<PathBuf>,
 ) -> Result<(System, String), String> {
-    let mut out = front_end(path, consts, Until::System);
+    let out = front_end(path, consts, Until::System);
     files.extend(out.files().map(Path::to_path_buf));
+    compiled(out, path).map(|c| (c.system, c.warnings))
+}
+
+/// A model through every stage: the equations, and what the declarations say beyond
+/// them (the graph: its comments; the checked dimensions).
+#[derive(Debug)]
+pub struct Compiled {
+    pub graph: Graph,
+    pub system: System,
+    pub dimensions: Dimensions,
+    /// The rendered warnings (empty when there are none).
+    pub warnings: String,
+}
+
+/// [`compile_file_with_warnings`], keeping the graph and the dimensions too.
+pub fn compile_file_with_graph(path: &Path, consts: &[(String, f64)]) -> Result<Compiled, String> {
+    compiled(front_end(path, consts, Until::System), path)
+}
+
+fn compiled(mut out: FrontEnd, path: &Path) -> Result<Compiled, String> {
     let rendered = out.rendered();
-    match out.system.take() {
-        Some(s) => Ok((s, rendered)),
-        None if rendered.trim().is_empty() => Err(format!("{}: no model produced", path.display())),
-        None => Err(rendered.trim_end().to_string()),
+    match (out.graph.take(), out.system.take(), out.dimensions.take()) {
+        (Some(graph), Some(system), Some(dimensions)) => Ok(Compiled {
+            graph,
+            system,
+            dimensions,
+            warnings: rendered,
+        }),
+        _ if rendered.trim().is_empty() => Err(format!("{}: no model produced", path.display())),
+        _ => Err(rendered.trim_end().to_string()),
     }
 }
 

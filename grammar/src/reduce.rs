@@ -261,6 +261,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
             bonds: Vec::new(),
             initial: el.initial.clone(),
             span: el.span,
+            description: el.description.clone(),
         });
     }
     let used: HashSet<&str> = g.elements.iter().map(|e| e.name.as_str()).collect();
@@ -290,6 +291,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
             bonds: Vec::new(),
             initial: None,
             span: g.bonds[*bond].span,
+            description: None,
         });
     }
     for (b, bond) in BondId::all(g.bonds.len()).zip(&g.bonds) {
@@ -354,6 +356,7 @@ pub fn apply(g: &Graph, edit: &Edit) -> Result<Applied, String> {
                 name: o.name.clone(),
                 expr,
                 span: o.span,
+                description: o.description.clone(),
             }),
             Err(_) => notes.push(format!(
                 "output `{}` dropped: it reads a removed part",

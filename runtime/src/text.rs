@@ -1,7 +1,9 @@
 //! Model text on a terminal: names, units and source lines come from untrusted
 //! files, so nothing in them may reorder or hide what a reader sees. Control
 //! characters (other than line breaks) and Unicode's bidirectional formatting
-//! characters are written as visible escapes wherever such text is printed.
+//! characters are written as visible escapes wherever such text is printed, as are
+//! Unicode's noncharacters (no text should hold them, and XML refuses U+FFFE and
+//! U+FFFF), so that the same escape serves a terminal and an XML attribute.
 
 /// Unicode's bidirectional formatting characters (embeddings, overrides, isolates,
 /// marks).
@@ -12,12 +14,18 @@ pub fn is_bidi_control(c: char) -> bool {
     )
 }
 
-/// `text` with control characters other than the line break, and bidirectional
-/// formatting characters, written as `\u{XXXX}`.
+/// Unicode's noncharacters: U+FDD0 to U+FDEF and the last two code points of every
+/// plane.
+pub fn is_noncharacter(c: char) -> bool {
+    matches!(c, '\u{fdd0}'..='\u{fdef}') || (c as u32 & 0xfffe) == 0xfffe
+}
+
+/// `text` with control characters other than the line break, bidirectional
+/// formatting characters and noncharacters written as `\u{XXXX}`.
 pub fn escape_controls(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
-        if (c.is_control() && c != '\n') || is_bidi_control(c) {
+        if (c.is_control() && c != '\n') || is_bidi_control(c) || is_noncharacter(c) {
             out.push_str(&format!("\\u{{{:04x}}}", c as u32));
         } else {
             out.push(c);
@@ -37,5 +45,7 @@ mod tests {
             "N/\\u{202e}m\\u{0007}\nm·s"
         );
         assert!(is_bidi_control('\u{2067}') && !is_bidi_control('a'));
+        assert_eq!(escape_controls("a\u{fffe}b\u{1ffff}"), "a\\u{fffe}b\\u{1ffff}");
+        assert!(is_noncharacter('\u{fdd0}') && !is_noncharacter('\u{fffd}'));
     }
 }

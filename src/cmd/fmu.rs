@@ -27,7 +27,10 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use bgc_lang::driver::Compiled;
 use bgc_lang::equations::ir::{Leaf, Step, System};
+use bgc_lang::units::{parse_unit, Dim};
+use bgc_runtime::text::escape_controls;
 use bgc_runtime::fmi::Layout;
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 
@@ -70,14 +73,15 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let system = match build::front_end(&args.file, &consts) {
-        Ok(s) => s,
+    let compiled = match bgc_lang::driver::compile_file_with_graph(&args.file, &consts) {
+        Ok(c) => c,
         Err(e) => {
             eprintln!("{e}");
             return ExitCode::from(1);
         }
     };
-    match export(&system, &args) {
+    eprint!("{}", compiled.warnings);
+    match export(&compiled, &args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{e}");
@@ -86,7 +90,8 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-fn export(system: &System, args: &Args) -> Result<(), String> {
+fn export(compiled: &Compiled, args: &Args) -> Result<(), String> {
+    let system = &compiled.system;
     if !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
         return Err(
             "error: bgc fmu builds linux64 binaries only (FMI 2.0 platform `linux64`), \
@@ -96,7 +101,7 @@ fn export(system: &System, args: &Args) -> Result<(), String> {
     }
     let file = &args.file;
     let layout = Layout::of_info(&system.info, args.activity);
-    let variables = variables(system, &layout);
+    let variables = variables(compiled, &layout);
     check_expressible(system, &variables, args.kind, file)?;
     let code = bgc_codegen::generate(system);
     let identifier = bgc_codegen::sanitize(&system.info.name).to_lowercase();
@@ -138,27 +143,41 @@ struct Variable {
 }
 
 /// Every variable of the unit, numbered as [`Layout`] numbers them.
-fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
+fn variables(compiled: &Compiled, layout: &Layout) -> Vec<Variable> {
+    let (system, graph) = (&compiled.system, &compiled.graph);
     let info = &system.info;
     let deps = structural_dependencies(system);
     let var_deps = |v: usize| deps.get(&v).cloned().unwrap_or_default();
     let n = layout.model_states;
-    let mut state_names: Vec<(String, Option<String>)> = info
+    // (name, description, unit) of every state of the unit.
+    let mut states: Vec<(String, Option<String>, Option<String>)> = info
         .states
         .iter()
-        .map(|s| {
+        .enumerate()
+        .map(|(i, s)| {
             let what = match s.kind {
                 bgc_runtime::StateKind::Momentum => "momentum of",
                 bgc_runtime::StateKind::Displacement => "displacement of",
                 bgc_runtime::StateKind::Integral => "the integral",
             };
-            let owner = s
-                .element
-                .map(|e| format!("{what} {}", info.elements[e].name))
-                .unwrap_or_else(|| format!("{what} `{}`", s.name));
-            (s.name.clone(), Some(owner))
+            let owner = match s.element {
+                Some(e) => {
+                    let name = &info.elements[e].name;
+                    // The element's comment says what it is (elements are numbered
+                    // alike in the graph and the metadata).
+                    match &graph.elements[e].description {
+                        Some(d) => format!("{what} {name}: {}", described(d)),
+                        None => format!("{what} {name}"),
+                    }
+                }
+                None => format!("{what} `{}`", s.name),
+            };
+            let unit = info.units.states.get(i).cloned().flatten();
+            (s.name.clone(), Some(owner), unit)
         })
         .collect();
+    // Work and activity are energies when every bond's effort times flow is a power.
+    let energy = compiled.dimensions.consistent.then(|| "J".to_string());
     let mut derivative_deps: Vec<BTreeSet<usize>> = system
         .states
         .iter()
@@ -179,20 +198,22 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
             ("work", "integral of e f (work) of bond"),
         ] {
             for (b, bond) in info.bonds.iter().enumerate() {
-                state_names.push((
+                states.push((
                     format!("{prefix}.{}", bond.name),
                     Some(format!("{what} {}", bond.name)),
+                    energy.clone(),
                 ));
                 derivative_deps.push(bond_deps[b].clone());
             }
         }
     }
     let mut out = Vec::with_capacity(layout.count());
-    for p in &info.parameters {
+    // Parameters are numbered alike in the graph and the metadata.
+    for (p, declared) in info.parameters.iter().zip(&graph.params) {
         out.push(Variable {
             name: p.name.clone(),
             role: Role::Parameter,
-            description: None,
+            description: declared.description.as_deref().map(described),
             start: Some(p.default),
             unit: p.unit.clone(),
             output: false,
@@ -200,38 +221,41 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
             depends_on: BTreeSet::new(),
         });
     }
-    for (i, (name, description)) in state_names.iter().enumerate() {
+    for (i, (name, description, unit)) in states.iter().enumerate() {
         out.push(Variable {
             name: name.clone(),
             role: Role::State,
             description: description.clone(),
             start: None,
             // The model's own states carry their checked units; the activity and work
-            // states none (a model checked with `--unit-check warn` may not make every
-            // bond's e f a power).
-            unit: checked_unit(&info.units.states, i),
+            // states J only when the units check (a model checked with `--unit-check
+            // warn` may not make every bond's e f a power).
+            unit: unit.clone().filter(|u| u != "1"),
             output: i >= n,
             derivative_of: None,
             depends_on: BTreeSet::from([i]),
         });
     }
-    for (i, (name, _)) in state_names.iter().enumerate() {
+    for (i, (name, _, unit)) in states.iter().enumerate() {
         out.push(Variable {
             name: format!("der({name})"),
             role: Role::Derivative,
             description: None,
             start: None,
-            unit: None,
+            unit: unit.as_deref().and_then(per_second),
             output: false,
             derivative_of: Some(i),
             depends_on: derivative_deps[i].clone(),
         });
     }
     for (j, name) in info.outputs.iter().enumerate() {
+        let declared = graph.outputs.iter().find(|o| &o.name == name);
         out.push(Variable {
             name: name.clone(),
             role: Role::Output,
-            description: None,
+            description: declared
+                .and_then(|o| o.description.as_deref())
+                .map(described),
             start: None,
             unit: checked_unit(&info.units.outputs, j),
             output: true,
@@ -241,6 +265,20 @@ fn variables(system: &System, layout: &Layout) -> Vec<Variable> {
     }
     debug_assert_eq!(out.len(), layout.count());
     out
+}
+
+/// A description from the model's comments, as the XML may hold it: control and
+/// bidirectional formatting characters (which XML refuses, or which reorder what a
+/// reader sees) written as visible escapes; the XML writer escapes the markup.
+fn described(comment: &str) -> String {
+    escape_controls(comment)
+}
+
+/// The unit of the time derivative of a quantity in `unit` (a checked unit, which
+/// parses back): `m` gives `m/s`, `N·s` gives `N`, `1` gives `1/s`.
+fn per_second(unit: &str) -> Option<String> {
+    let dim = parse_unit(unit).ok()?.dim / Dim::time();
+    Some(dim.to_string()).filter(|u| u != "1")
 }
 
 /// The unit the dimension checker gave quantity `i`, if it gave one with a dimension

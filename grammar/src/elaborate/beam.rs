@@ -46,6 +46,8 @@ impl El<'_> {
             span,
             // Generated parameters are read by generated laws (or are there to be set).
             used: true,
+            // The beam statement's comment describes the beam, not each of these.
+            description: None,
         });
         Some(id)
     }
@@ -71,6 +73,7 @@ impl El<'_> {
             initial_span: None,
             span,
             law_span: span,
+            description: None,
         });
         Some(id)
     }

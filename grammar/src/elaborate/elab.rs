@@ -115,6 +115,7 @@ pub(super) struct PParam {
     pub unit: Option<String>,
     pub span: Span,
     pub used: bool,
+    pub description: Option<String>,
 }
 
 pub(super) enum LawSrc {
@@ -134,6 +135,7 @@ pub(super) struct PElement {
     pub initial_span: Option<Span>,
     pub span: Span,
     pub law_span: Span,
+    pub description: Option<String>,
 }
 
 pub(super) struct PBond {
@@ -176,6 +178,7 @@ struct POutput {
     name: String,
     src: (ast::Expr, ScopeId),
     span: Span,
+    description: Option<String>,
 }
 
 struct PInit {
@@ -232,6 +235,9 @@ pub(super) struct El<'s> {
     budget_reported: bool,
     instance_stack: Vec<String>,
     reported_spans: HashSet<(Span, &'static str)>,
+    /// The descriptions read from the comments, by declaring statement (a statement in
+    /// a loop or a submodel declares many times).
+    descriptions: HashMap<Span, Option<String>>,
     /// Reads imports and tables under the policy and the size limits.
     pub reader: super::read::Reader,
 }
@@ -283,6 +289,7 @@ pub(super) fn run(
         initial_equilibrium: None,
         units_warn: false,
         resolved_outputs: Vec::new(),
+        descriptions: HashMap::new(),
         pending_bonds: Vec::new(),
         overrides: consts.iter().map(|(n, v)| (n.clone(), *v, false)).collect(),
         budget: 0,

@@ -101,6 +101,9 @@ pub struct Param {
     pub default: GExpr,
     pub unit: Option<String>,
     pub span: Span,
+    /// What the declaration's comment says (`parse::comments`), as written.
+    #[serde(default)]
+    pub description: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -113,6 +116,9 @@ pub struct Element {
     /// Initial state of a storage element (`None`: 0).
     pub initial: Option<GExpr>,
     pub span: Span,
+    /// What the declaration's comment says (`parse::comments`), as written.
+    #[serde(default)]
+    pub description: Option<String>,
 }
 
 /// An element's constitutive law.
@@ -172,6 +178,9 @@ pub struct Output {
     pub name: String,
     pub expr: GExpr,
     pub span: Span,
+    /// What the declaration's comment says (`parse::comments`), as written.
+    #[serde(default)]
+    pub description: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

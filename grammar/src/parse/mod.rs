@@ -8,6 +8,7 @@
 //! span of its text.
 
 pub mod ast;
+pub mod comments;
 
 use crate::diagnostic::{Diagnostic, FileId, Span};
 use crate::expr::BinOp;

@@ -87,6 +87,10 @@ pub struct Dimensions {
     pub signals: Vec<Option<Dim>>,
     /// In the graph's order of outputs.
     pub outputs: Vec<Option<Dim>>,
+    /// Every unit text parsed and no equation contradicted another: the model's
+    /// units check (under [`UnitsPolicy::Warn`] a model may compile without), so every
+    /// bond's effort times flow is a power.
+    pub consistent: bool,
 }
 
 /// One equation between dimensions, with what to say when it fails.
@@ -777,6 +781,8 @@ impl Checker<'_> {
                 UnitsPolicy::Warn => Diagnostic::warning(message, c.span, label),
             });
         }
+        // Only unknown units and contradictions were reported so far.
+        let consistent = self.diags.is_empty();
         let dim = |f: &Form| solver.reduce(f).dim();
         for (i, p) in self.g.params.iter().enumerate() {
             if !self.param_annotated[i] && p.unit.is_none() && dim(&self.params[i]).is_none() {
@@ -808,6 +814,7 @@ impl Checker<'_> {
             integrals: self.integrals.iter().map(dim).collect(),
             signals: self.signals.iter().map(dim).collect(),
             outputs: outputs.iter().map(dim).collect(),
+            consistent,
         };
         (dims, self.diags)
     }

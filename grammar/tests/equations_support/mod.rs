@@ -106,6 +106,7 @@ impl Builder {
             default: default.0,
             unit: None,
             span,
+            description: None,
         });
         X::q(Quantity::Param(ParamId(self.g.params.len() - 1)))
     }
@@ -118,6 +119,7 @@ impl Builder {
             bonds: vec![],
             initial: None,
             span,
+            description: None,
         });
         ElementId(self.g.elements.len() - 1)
     }
@@ -195,6 +197,7 @@ impl Builder {
             name: name.into(),
             expr: e.0,
             span,
+            description: None,
         });
     }
     pub fn table(&mut self, name: &str, points: &[(f64, f64)]) -> usize {

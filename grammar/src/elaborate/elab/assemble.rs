@@ -87,6 +87,7 @@ impl El<'_> {
                         default: re(&p.default),
                         unit: p.unit.clone(),
                         span: p.span,
+                        description: p.description.clone(),
                     }
                 })
                 .collect(),
@@ -100,6 +101,7 @@ impl El<'_> {
                     bonds: e.bonds.clone(),
                     initial: e.initial.as_ref().map(&re),
                     span: e.span,
+                    description: e.description.clone(),
                 })
                 .collect(),
             bonds,
@@ -131,6 +133,7 @@ impl El<'_> {
                     name: o.name.clone(),
                     expr: re(&o.expr),
                     span: o.span,
+                    description: o.description.clone(),
                 })
                 .collect(),
             groups,

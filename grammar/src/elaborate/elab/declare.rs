@@ -4,6 +4,21 @@
 use super::*;
 
 impl El<'_> {
+    /// What the comments around the statement at `span` say of what it declares.
+    fn description(&mut self, span: Span) -> Option<String> {
+        let sources = &self.sources;
+        self.descriptions
+            .entry(span)
+            .or_insert_with(|| {
+                crate::parse::comments::doc_comment(
+                    &sources.get(span.file).text,
+                    span.start as usize,
+                    span.end as usize,
+                )
+            })
+            .clone()
+    }
+
     /// Declares `name` in the scope that `scope` declares into. Returns the full
     /// hierarchical name, or None for a duplicate (reported).
     pub fn declare(
@@ -157,6 +172,7 @@ impl El<'_> {
                 };
                 let id = ParamId(self.params.len());
                 if let Some(full) = self.declare(scope, &n, Entity::Param(id), name.span) {
+                    let description = self.description(*span);
                     self.params.push(PParam {
                         name: full,
                         src,
@@ -164,6 +180,7 @@ impl El<'_> {
                         unit: unit.clone(),
                         span: *span,
                         used: false,
+                        description,
                     });
                 }
             }
@@ -278,10 +295,12 @@ impl El<'_> {
                     );
                     return;
                 }
+                let description = self.description(*span);
                 self.outputs.push(POutput {
                     name: full,
                     src: (expr.clone(), scope),
                     span: *span,
+                    description,
                 });
             }
             Stmt::InitEquilibrium { span } => {
@@ -421,6 +440,7 @@ impl El<'_> {
                 };
                 let id = ElementId(self.elements.len());
                 if let Some(full) = self.declare(scope, &n, Entity::Element(id), name.span) {
+                    let description = self.description(*span);
                     self.elements.push(PElement {
                         name: full,
                         kind: *kind,
@@ -432,6 +452,7 @@ impl El<'_> {
                         initial_span: None,
                         span: name.span,
                         law_span: *span,
+                        description,
                     });
                 }
             }

@@ -31,13 +31,23 @@ impl El<'_> {
         }
         let mut resolved_outputs = Vec::new();
         for i in 0..self.outputs.len() {
-            let (name, (expr, scope), span) = {
+            let (name, (expr, scope), span, description) = {
                 let o = &self.outputs[i];
-                (o.name.clone(), o.src.clone(), o.span)
+                (
+                    o.name.clone(),
+                    o.src.clone(),
+                    o.span,
+                    o.description.clone(),
+                )
             };
             let mut ctx = self.ctx(Place::Signal, &name);
             let expr = self.resolve(&expr, scope, &mut ctx);
-            resolved_outputs.push(Output { name, expr, span });
+            resolved_outputs.push(Output {
+                name,
+                expr,
+                span,
+                description,
+            });
         }
         self.resolved_outputs = resolved_outputs;
         let inits = std::mem::take(&mut self.inits);
