@@ -16,8 +16,13 @@
 //!   with the message sent to the environment's logger.
 //! - Every function of the standard is exported. Those a bond-graph model without
 //!   events, inputs, integers, booleans or strings has no use for return `fmi2Error`
-//!   with a log message saying so (setting integers, booleans or strings; serialized
-//!   FMU states; input derivatives).
+//!   with a log message saying so (setting integers, booleans or strings; input
+//!   derivatives).
+//! - FMU states (`fmi2GetFMUstate` and the rest) save everything an instance computes
+//!   with: time, states, parameter values, mode. Their serialized form (see
+//!   [`STATE_FORMAT_VERSION`]) starts with a tag, the format's version and a hash of
+//!   the GUID, and ends with a checksum; a buffer of another size, version or FMU, or
+//!   a corrupt one, is refused with `fmi2Error` and a log message, never read past.
 //! - Parameters may be set before initialisation and at any time after (tunable):
 //!   each change re-runs [`Model::prepare`]; before initialisation it also recomputes
 //!   the initial state (the model's `init` values, or its static equilibrium).
@@ -174,6 +179,8 @@ enum Mode {
 pub struct Instance {
     model: &'static dyn Model,
     layout: Layout,
+    /// This FMU's GUID: serialized states carry its hash.
+    guid: String,
     name: CString,
     callbacks: Fmi2CallbackFunctions,
     co_simulation: bool,
@@ -189,13 +196,163 @@ pub struct Instance {
 }
 
 /// What `fmi2GetFMUstate` saves.
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 struct InstanceState {
     overrides: Vec<Option<f64>>,
     k: Vec<f64>,
     t: f64,
     x: Vec<f64>,
     mode: Mode,
+}
+
+/// The first bytes of a serialized FMU state.
+const STATE_TAG: &[u8; 8] = b"bgc-fmu2";
+/// The version of the serialized FMU state, after [`STATE_TAG`] (little-endian
+/// `u32`). Version 1, every number little-endian: the GUID's FNV-1a hash (`u64`), the
+/// parameter and state counts (`u64` each), the mode (`u8`: 0 instantiated, 1
+/// initialisation, 2 running, 3 terminated), the time (`f64`), per parameter a flag
+/// (`u8`, 1: set) and its value (`f64`), the states (`f64` each), and the FNV-1a hash
+/// of everything before it (`u64`). The parameters' derived values are recomputed on
+/// load, not stored.
+pub const STATE_FORMAT_VERSION: u32 = 1;
+
+/// 64-bit FNV-1a: the serialized state's checksum and GUID fingerprint (it detects
+/// accidents, not forgeries, which a state from the environment need not resist).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+impl Mode {
+    fn code(self) -> u8 {
+        match self {
+            Mode::Instantiated => 0,
+            Mode::Initialization => 1,
+            Mode::Running => 2,
+            Mode::Terminated => 3,
+        }
+    }
+    fn of_code(code: u8) -> Option<Mode> {
+        [
+            Mode::Instantiated,
+            Mode::Initialization,
+            Mode::Running,
+            Mode::Terminated,
+        ]
+        .get(code as usize)
+        .copied()
+    }
+}
+
+impl InstanceState {
+    /// The length of the serialized form of a state of `parameters` and `states`.
+    fn serialized_len(parameters: usize, states: usize) -> usize {
+        STATE_TAG.len() + 4 + 3 * 8 + 1 + 8 + 9 * parameters + 8 * states + 8
+    }
+
+    fn serialize(&self, guid: &str) -> Vec<u8> {
+        let mut out = Vec::with_capacity(Self::serialized_len(self.overrides.len(), self.x.len()));
+        out.extend_from_slice(STATE_TAG);
+        out.extend_from_slice(&STATE_FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&fnv1a(guid.as_bytes()).to_le_bytes());
+        out.extend_from_slice(&(self.overrides.len() as u64).to_le_bytes());
+        out.extend_from_slice(&(self.x.len() as u64).to_le_bytes());
+        out.push(self.mode.code());
+        out.extend_from_slice(&self.t.to_le_bytes());
+        for o in &self.overrides {
+            out.push(u8::from(o.is_some()));
+            out.extend_from_slice(&o.unwrap_or(0.0).to_le_bytes());
+        }
+        for x in &self.x {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+        let sum = fnv1a(&out);
+        out.extend_from_slice(&sum.to_le_bytes());
+        out
+    }
+
+    /// The state `bytes` hold, checked against this FMU (`guid`, `layout`); its
+    /// parameters' derived values from `model`.
+    fn deserialize(
+        bytes: &[u8],
+        guid: &str,
+        layout: &Layout,
+        model: &dyn Model,
+    ) -> Result<InstanceState, String> {
+        let (np, ns) = (layout.parameters, layout.states());
+        let expected = Self::serialized_len(np, ns);
+        let header = STATE_TAG.len() + 4;
+        if bytes.len() < header || &bytes[..STATE_TAG.len()] != STATE_TAG {
+            return Err(format!(
+                "the {} bytes given are not a serialized state of a bgc FMU",
+                bytes.len()
+            ));
+        }
+        let mut reader = Bytes(&bytes[STATE_TAG.len()..]);
+        let version = u32::from_le_bytes(reader.array());
+        if version != STATE_FORMAT_VERSION {
+            return Err(format!(
+                "the state is in format version {version}, and this FMU reads version                  {STATE_FORMAT_VERSION}: serialize it again with this FMU"
+            ));
+        }
+        if bytes.len() != expected {
+            return Err(format!(
+                "the state has {} bytes, and a state of this FMU ({np} parameters, {ns}                  states) has {expected}",
+                bytes.len()
+            ));
+        }
+        let (body, sum) = bytes.split_at(expected - 8);
+        if fnv1a(body) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
+            return Err("the state's checksum does not match: the bytes are corrupt".into());
+        }
+        if u64::from_le_bytes(reader.array()) != fnv1a(guid.as_bytes()) {
+            return Err("the state was serialized by another FMU (its GUID differs)".into());
+        }
+        let (saved_np, saved_ns) = (
+            u64::from_le_bytes(reader.array()),
+            u64::from_le_bytes(reader.array()),
+        );
+        if (saved_np, saved_ns) != (np as u64, ns as u64) {
+            return Err(format!(
+                "the state has {saved_np} parameters and {saved_ns} states, this FMU                  {np} and {ns}"
+            ));
+        }
+        let [code] = reader.array();
+        let mode = Mode::of_code(code).ok_or_else(|| format!("unknown mode {code}"))?;
+        let t = f64::from_le_bytes(reader.array());
+        let mut overrides = Vec::with_capacity(np);
+        for _ in 0..np {
+            let [set] = reader.array();
+            let value = f64::from_le_bytes(reader.array());
+            overrides.push(match set {
+                0 => None,
+                1 => Some(value),
+                other => return Err(format!("a parameter's flag is {other}, not 0 or 1")),
+            });
+        }
+        let x = (0..ns)
+            .map(|_| f64::from_le_bytes(reader.array()))
+            .collect();
+        Ok(InstanceState {
+            k: model.prepare(&overrides),
+            overrides,
+            t,
+            x,
+            mode,
+        })
+    }
+}
+
+/// Reads fixed-size fields off the front of a buffer whose length was checked.
+struct Bytes<'a>(&'a [u8]);
+
+impl Bytes<'_> {
+    fn array<const N: usize>(&mut self) -> [u8; N] {
+        let (head, rest) = self.0.split_at(N);
+        self.0 = rest;
+        head.try_into().expect("split at N")
+    }
 }
 
 impl Instance {
@@ -647,6 +804,7 @@ pub unsafe fn instantiate(
         let mut instance = Instance {
             model,
             layout,
+            guid: guid.to_string(),
             name: name.clone(),
             callbacks,
             co_simulation,
@@ -899,14 +1057,7 @@ pub mod calls {
 
     /// A copy of everything the instance computes with, as an opaque pointer.
     pub fn get_state(i: &mut Instance, state: &mut *mut c_void) -> Fmi2Status {
-        let copy = i.state.clone();
-        if state.is_null() {
-            *state = Box::into_raw(Box::new(copy)) as *mut c_void;
-        } else {
-            // SAFETY: a non-null state was made by this function (the standard lets
-            // the environment hand it back to be overwritten).
-            unsafe { *(*state as *mut InstanceState) = copy };
-        }
+        store(i.state.clone(), state);
         FMI2_OK
     }
 
@@ -921,6 +1072,69 @@ pub mod calls {
         }
         i.state = saved.clone();
         FMI2_OK
+    }
+
+    /// # Safety
+    /// Non-null `state` was made by [`get_state`] or [`deserialize_state`] of this FMU.
+    unsafe fn saved<'a>(state: *mut c_void) -> Option<&'a InstanceState> {
+        // SAFETY: by the caller's contract.
+        (!state.is_null()).then(|| unsafe { &*(state as *const InstanceState) })
+    }
+
+    /// Stores `saved` at `*state`: a new FMU state, or over the one the environment
+    /// handed back for reuse.
+    fn store(saved: InstanceState, state: &mut *mut c_void) {
+        if state.is_null() {
+            *state = Box::into_raw(Box::new(saved)) as *mut c_void;
+        } else {
+            // SAFETY: a non-null state was made by this module (the standard lets the
+            // environment hand one back to be overwritten).
+            unsafe { *(*state as *mut InstanceState) = saved };
+        }
+    }
+
+    pub fn serialized_state_size(
+        i: &mut Instance,
+        state: *mut c_void,
+        size: &mut usize,
+    ) -> Fmi2Status {
+        // SAFETY: the standard's contract: a state of this FMU.
+        let Some(saved) = (unsafe { saved(state) }) else {
+            return i.error("fmi2SerializedFMUstateSize: a null state");
+        };
+        *size = InstanceState::serialized_len(saved.overrides.len(), saved.x.len());
+        FMI2_OK
+    }
+
+    pub fn serialize_state(i: &mut Instance, state: *mut c_void, bytes: &mut [u8]) -> Fmi2Status {
+        // SAFETY: the standard's contract: a state of this FMU.
+        let Some(saved) = (unsafe { saved(state) }) else {
+            return i.error("fmi2SerializeFMUstate: a null state");
+        };
+        let serialized = saved.serialize(&i.guid);
+        if bytes.len() < serialized.len() {
+            return i.error(&format!(
+                "fmi2SerializeFMUstate: the buffer has {} bytes, the state needs {}                  (fmi2SerializedFMUstateSize)",
+                bytes.len(),
+                serialized.len()
+            ));
+        }
+        bytes[..serialized.len()].copy_from_slice(&serialized);
+        FMI2_OK
+    }
+
+    pub fn deserialize_state(
+        i: &mut Instance,
+        bytes: &[u8],
+        state: &mut *mut c_void,
+    ) -> Fmi2Status {
+        match InstanceState::deserialize(bytes, &i.guid, &i.layout, i.model) {
+            Ok(saved) => {
+                store(saved, state);
+                FMI2_OK
+            }
+            Err(e) => i.error(&format!("fmi2DeSerializeFMUstate: {e}")),
+        }
     }
 
     pub fn free_state(i: &mut Instance, state: &mut *mut c_void) -> Fmi2Status {
@@ -1162,38 +1376,44 @@ macro_rules! export_fmi2 {
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
                 c: C,
-                _state: *mut c_void,
-                _size: *mut usize,
+                state: *mut c_void,
+                size: *mut usize,
             ) -> Fmi2Status {
+                if size.is_null() {
+                    return FMI2_ERROR;
+                }
                 unsafe {
                     with_instance(c, "fmi2SerializedFMUstateSize", |i| {
-                        calls::unsupported(i, "fmi2SerializedFMUstateSize")
+                        calls::serialized_state_size(i, state, &mut *size)
                     })
                 }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SerializeFMUstate(
                 c: C,
-                _state: *mut c_void,
-                _bytes: *mut c_char,
-                _size: usize,
+                state: *mut c_void,
+                bytes: *mut c_char,
+                size: usize,
             ) -> Fmi2Status {
                 unsafe {
                     with_instance(c, "fmi2SerializeFMUstate", |i| {
-                        calls::unsupported(i, "fmi2SerializeFMUstate")
+                        calls::serialize_state(i, state, slice_mut(bytes as *mut u8, size))
                     })
                 }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
                 c: C,
-                _bytes: *const c_char,
-                _size: usize,
-                _state: *mut *mut c_void,
+                bytes: *const c_char,
+                size: usize,
+                state: *mut *mut c_void,
             ) -> Fmi2Status {
+                if state.is_null() {
+                    return FMI2_ERROR;
+                }
                 unsafe {
                     with_instance(c, "fmi2DeSerializeFMUstate", |i| {
-                        calls::unsupported(i, "fmi2DeSerializeFMUstate")
+                        calls::deserialize_state(i, slice(bytes as *const u8, size), &mut *state)
                     })
                 }
             }
@@ -1436,4 +1656,125 @@ macro_rules! export_fmi2 {
             }
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ModelInfo, ParameterInfo};
+
+    /// Two parameters, whose derived values are the second doubled: enough to see
+    /// that a loaded state recomputes them.
+    struct Two {
+        info: ModelInfo,
+    }
+
+    impl Model for Two {
+        fn info(&self) -> &ModelInfo {
+            &self.info
+        }
+        fn prepare(&self, overrides: &[Option<f64>]) -> Vec<f64> {
+            let a = overrides[0].unwrap_or(1.0);
+            let b = overrides[1].unwrap_or(2.0);
+            vec![a, 2.0 * b]
+        }
+        fn initial_state(&self, _k: &[f64], x0: &mut [f64]) {
+            x0.fill(0.0);
+        }
+        fn derivatives(&self, _t: f64, _x: &[f64], _k: &[f64], dx: &mut [f64]) {
+            dx.fill(0.0);
+        }
+        fn instrumented(
+            &self,
+            _t: f64,
+            _x: &[f64],
+            _k: &[f64],
+            dx: &mut [f64],
+            _e: &mut [f64],
+            _f: &mut [f64],
+        ) {
+            dx.fill(0.0);
+        }
+        fn outputs(&self, _t: f64, _x: &[f64], _k: &[f64], _y: &mut [f64]) {}
+        fn jacobian(&self, _t: f64, _x: &[f64], _k: &[f64], jac: &mut [f64]) {
+            jac.fill(0.0);
+        }
+        fn stored_energy(&self, _x: &[f64], _k: &[f64], energy: &mut [f64]) {
+            energy.fill(0.0);
+        }
+    }
+
+    fn two() -> Two {
+        let param = |name: &str, default| ParameterInfo {
+            name: name.into(),
+            default,
+            unit: None,
+        };
+        let state = |name: &str| crate::StateInfo {
+            name: name.into(),
+            kind: crate::StateKind::Displacement,
+            element: None,
+        };
+        Two {
+            info: ModelInfo {
+                parameters: vec![param("a", 1.0), param("b", 2.0)],
+                states: vec![state("x"), state("y"), state("z")],
+                ..ModelInfo::default()
+            },
+        }
+    }
+
+    fn saved() -> InstanceState {
+        InstanceState {
+            overrides: vec![None, Some(-3.5)],
+            k: vec![1.0, -7.0],
+            t: 0.25,
+            x: vec![1.0, f64::MIN_POSITIVE, -1e300],
+            mode: Mode::Running,
+        }
+    }
+
+    #[test]
+    fn a_serialized_state_loads_back_with_its_derived_values_recomputed() {
+        let model = two();
+        let layout = Layout::of(&model, false);
+        let bytes = saved().serialize("{guid}");
+        assert_eq!(bytes.len(), InstanceState::serialized_len(2, 3));
+        let back = InstanceState::deserialize(&bytes, "{guid}", &layout, &model).unwrap();
+        let s = saved();
+        assert_eq!(back.overrides, s.overrides);
+        assert_eq!(back.k, model.prepare(&s.overrides));
+        assert_eq!((back.t, &back.x, back.mode), (s.t, &s.x, s.mode));
+    }
+
+    #[test]
+    fn every_truncation_corruption_other_version_and_other_fmu_is_refused() {
+        let model = two();
+        let layout = Layout::of(&model, false);
+        let bytes = saved().serialize("{guid}");
+        let load = |b: &[u8]| InstanceState::deserialize(b, "{guid}", &layout, &model);
+        for n in 0..bytes.len() {
+            assert!(load(&bytes[..n]).is_err(), "{n} bytes");
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert!(load(&longer).unwrap_err().contains("bytes"));
+        for i in 0..bytes.len() {
+            for bit in 0..8 {
+                let mut flipped = bytes.clone();
+                flipped[i] ^= 1 << bit;
+                assert!(load(&flipped).is_err(), "byte {i} bit {bit}");
+            }
+        }
+        let mut later = bytes.clone();
+        later[STATE_TAG.len()..STATE_TAG.len() + 4].copy_from_slice(&2u32.to_le_bytes());
+        assert!(load(&later).unwrap_err().contains("version 2"));
+        let other = InstanceState::deserialize(&bytes, "{other}", &layout, &model);
+        assert!(other.unwrap_err().contains("another FMU"));
+        let bigger = Layout {
+            model_states: 4,
+            ..layout
+        };
+        assert!(InstanceState::deserialize(&bytes, "{guid}", &bigger, &model).is_err());
+    }
 }

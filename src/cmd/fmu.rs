@@ -513,6 +513,7 @@ fn model_description(
         ("modelIdentifier", identifier.to_string()),
         ("canNotUseMemoryManagementFunctions", "true".into()),
         ("canGetAndSetFMUstate", "true".into()),
+        ("canSerializeFMUstate", "true".into()),
         ("providesDirectionalDerivative", "true".into()),
     ];
     if kind != Kind::Cs {
