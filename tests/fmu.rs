@@ -2,7 +2,8 @@
 //! (driven by `tests/fmu/drive.py`): its validation, its Model Exchange solver (CVode)
 //! and its Co-Simulation master, against `bgc simulate` and `bgc activity`; the
 //! directional derivative against the closed form and central differences; parameters
-//! set before initialisation; two instances in one process.
+//! set before initialisation; two instances in one process; FMU states set back and
+//! serialized; the descriptions and units of modelDescription.xml.
 //!
 //! fmpy is found through `$BGC_FMPY_PYTHON` (`.ci/run` installs it in a virtual
 //! environment). Without it the tests print why and pass, except in CI (`CI=true`),
@@ -13,6 +14,7 @@
 mod common;
 
 use common::{bgc, text};
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -75,6 +77,106 @@ fn quarter_car() -> &'static Path {
 fn truck() -> &'static Path {
     static FMU: OnceLock<PathBuf> = OnceLock::new();
     FMU.get_or_init(|| export("truck", "models/truck.bg", &["--activity"]))
+}
+
+/// A model whose comments describe some of its declarations, with markup, a
+/// bidirectional override and a control character in them.
+const DESCRIBED: &str = "// A mass on a spring: this header describes no declaration.
+
+model described {
+    // the body's mass <kg> & \"its\" load,
+    // on two lines
+    param m = 2 [kg];
+    param k = 50 [N/m];    // stiffness \u{202e}desrever and a bell \u{7}
+    param g = 9.81 [m/s^2];
+
+    I mass = m;            // the body
+    C spring = 1 / k;
+    Se weight = -m * g;
+    1 v;
+    v -> mass;
+    v -> spring;
+    weight -> v;
+    init spring.q = 0.1;
+
+    output x = spring.q;   // how far the spring is compressed
+    output v_body = mass.f;
+}
+";
+
+fn described() -> &'static Path {
+    static FMU: OnceLock<PathBuf> = OnceLock::new();
+    FMU.get_or_init(|| {
+        let model = scratch().join("described.bg");
+        std::fs::write(&model, DESCRIBED).unwrap();
+        export("described", model.to_str().unwrap(), &[])
+    })
+}
+
+/// The unit's `modelDescription.xml`.
+fn description_xml(fmu: &Path) -> String {
+    let file = std::fs::File::open(fmu).unwrap();
+    let mut archive = zip::ZipArchive::new(file).unwrap();
+    let mut xml = String::new();
+    std::io::Read::read_to_string(
+        &mut archive.by_name("modelDescription.xml").unwrap(),
+        &mut xml,
+    )
+    .unwrap();
+    xml
+}
+
+/// What the description says of a variable: its description and unit (unescaped).
+#[derive(Debug, Default)]
+struct Declared {
+    description: Option<String>,
+    unit: Option<String>,
+}
+
+/// Every `ScalarVariable` by name, and the names `UnitDefinitions` declares, read with
+/// an XML parser.
+fn declarations(xml: &str) -> (BTreeMap<String, Declared>, BTreeSet<String>) {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let mut variables = BTreeMap::new();
+    let mut units = BTreeSet::new();
+    let mut current: Option<String> = None;
+    loop {
+        match reader.read_event().expect("well-formed XML") {
+            Event::Eof => break,
+            Event::Start(e) | Event::Empty(e) => {
+                let attrs: BTreeMap<String, String> = e
+                    .attributes()
+                    .map(|a| {
+                        let a = a.unwrap();
+                        let key = String::from_utf8(a.key.as_ref().to_vec()).unwrap();
+                        (key, a.unescape_value().unwrap().into_owned())
+                    })
+                    .collect();
+                match e.name().as_ref() {
+                    b"ScalarVariable" => {
+                        let name = attrs["name"].clone();
+                        let declared = Declared {
+                            description: attrs.get("description").cloned(),
+                            unit: None,
+                        };
+                        variables.insert(name.clone(), declared);
+                        current = Some(name);
+                    }
+                    b"Real" => {
+                        let name = current.as_ref().expect("Real inside a ScalarVariable");
+                        variables.get_mut(name).unwrap().unit = attrs.get("unit").cloned();
+                    }
+                    b"Unit" => {
+                        units.insert(attrs["name"].clone());
+                    }
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+    }
+    (variables, units)
 }
 
 fn drive(python: &Path, args: &[&str]) -> String {
@@ -180,7 +282,7 @@ fn assert_matches(fmu: &Table, reference: &Table, what: &str) -> usize {
 #[test]
 fn fmpy_validates_every_export() {
     let Some(python) = python() else { return };
-    for fmu in [msd(), quarter_car(), truck()] {
+    for fmu in [msd(), quarter_car(), truck(), described()] {
         let problems = drive(python, &["validate", fmu.to_str().unwrap()]);
         assert!(problems.trim().is_empty(), "{}: {problems}", fmu.display());
     }
@@ -392,34 +494,137 @@ fn usage_and_export_errors() {
     assert!(!fmu.exists());
 }
 
-/// The states and outputs of the unit carry the units the dimension checker gave
-/// them, each declared in `UnitDefinitions` (fmpy's validation checks that the
-/// declarations and uses agree).
+/// The states, their derivatives and the outputs of the unit carry the units the
+/// dimension checker gave them, activity and work J (the truck's units check), each
+/// declared in `UnitDefinitions` (fmpy's validation checks that the declarations and
+/// uses agree).
 #[test]
-fn states_and_outputs_carry_their_checked_units() {
-    let file = std::fs::File::open(msd()).unwrap();
-    let mut archive = zip::ZipArchive::new(file).unwrap();
-    let mut xml = String::new();
-    std::io::Read::read_to_string(
-        &mut archive.by_name("modelDescription.xml").unwrap(),
-        &mut xml,
-    )
-    .unwrap();
-    let unit_of = |name: &str| -> Option<String> {
-        let at = xml.find(&format!("name=\"{name}\""))?;
-        let element = &xml[at..at + xml[at..].find("</ScalarVariable>")?];
-        let u = element.find("unit=\"")? + 6;
-        Some(element[u..u + element[u..].find('"')?].to_string())
-    };
+fn states_derivatives_outputs_and_activity_carry_their_checked_units() {
+    let (msd, msd_units) = declarations(&description_xml(msd()));
     for (name, unit) in [
         ("mass.p", "N·s"),
+        ("der(mass.p)", "N"),
         ("spring.q", "m"),
+        ("der(spring.q)", "m/s"),
         ("x", "m"),
         ("velocity", "m/s"),
         ("spring_force", "N"),
         ("k", "N/m"),
     ] {
-        assert_eq!(unit_of(name).as_deref(), Some(unit), "{name}");
-        assert!(xml.contains(&format!("<Unit name=\"{unit}\"")), "{unit}");
+        assert_eq!(msd[name].unit.as_deref(), Some(unit), "{name}");
+        assert!(msd_units.contains(unit), "{unit} not declared");
+    }
+    let (truck, truck_units) = declarations(&description_xml(truck()));
+    let activity: Vec<&String> = truck
+        .keys()
+        .filter(|n| n.starts_with("activity.") || n.starts_with("work."))
+        .collect();
+    assert!(activity.len() > 100, "{}", activity.len());
+    for name in activity {
+        assert_eq!(truck[name].unit.as_deref(), Some("J"), "{name}");
+        assert_eq!(
+            truck[&format!("der({name})")].unit.as_deref(),
+            Some("W"),
+            "der({name})"
+        );
+    }
+    assert!(truck_units.contains("J") && truck_units.contains("W"));
+    // Every unit used is declared, and every declared one used.
+    for (variables, units) in [(&msd, &msd_units), (&truck, &truck_units)] {
+        let used: BTreeSet<String> = variables.values().filter_map(|v| v.unit.clone()).collect();
+        assert_eq!(&used, units);
+    }
+}
+
+/// Descriptions come from the comments (the end of the declaring line, else the
+/// `//` lines directly above), in submodels of imported files too; control and
+/// bidirectional characters arrive as visible escapes and the markup as text; a
+/// declaration without a comment has no description attribute.
+#[test]
+fn descriptions_come_from_the_comments() {
+    let xml = description_xml(described());
+    assert!(
+        !xml.contains('\u{202e}') && !xml.contains('\u{7}'),
+        "raw control characters in {xml}"
+    );
+    let (described, _) = declarations(&xml);
+    let description = |name: &str| described[name].description.as_deref();
+    assert_eq!(
+        description("m"),
+        Some("the body's mass <kg> & \"its\" load, on two lines")
+    );
+    assert_eq!(
+        description("k"),
+        Some("stiffness \\u{202e}desrever and a bell \\u{0007}")
+    );
+    assert_eq!(description("g"), None);
+    assert_eq!(description("mass.p"), Some("momentum of mass: the body"));
+    assert_eq!(description("spring.q"), Some("displacement of spring"));
+    assert_eq!(description("x"), Some("how far the spring is compressed"));
+    assert_eq!(description("v_body"), None);
+    // A submodel's parameter, declared in an imported file, bound by the instance.
+    let (quarter_car, _) = declarations(&description_xml(quarter_car()));
+    let description = |name: &str| quarter_car[name].description.as_deref();
+    assert_eq!(description("tyre.k"), Some("spring rate"));
+    assert_eq!(description("m_s"), Some("sprung mass: a quarter of the body"));
+    assert_eq!(description("g"), None);
+    assert_eq!(description("body_velocity"), None);
+}
+
+/// An FMU state taken at t1 and set back repeats the run from t1 exactly, parameter
+/// values included; so does one serialized and deserialized; a corrupt or truncated
+/// buffer is refused with a logged message and leaves the instance usable.
+#[test]
+fn fmu_states_set_back_and_serialized_repeat_the_run() {
+    let Some(python) = python() else { return };
+    // (FMU, kind, t1, t2, step, the parameter changed, the rows from t1 to t2, the
+    // parameter and state counts when the size is checked)
+    let cases = [
+        (msd(), "me", "0.5", "1", "0.01", "k=400", 50, Some((4, 2))),
+        (msd(), "cs", "0.5", "1", "0.05", "k=400", 10, Some((4, 2))),
+        (truck(), "cs", "0.5", "1", "0.05", "m_L=1450", 10, None),
+    ];
+    for (fmu, kind, t1, t2, dt, set, expected_rows, counts) in cases {
+        let out = drive(
+            python,
+            &["state", fmu.to_str().unwrap(), kind, t1, t2, dt, set],
+        );
+        let what = format!("{} {kind}", fmu.display());
+        let json = out.lines().last().unwrap_or_default();
+        let result: serde_json::Value =
+            serde_json::from_str(json).unwrap_or_else(|e| panic!("{what}: {e}: {out}"));
+        let rows = |key: &str| -> Vec<Vec<f64>> {
+            result[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect())
+                .collect()
+        };
+        let a = rows("a");
+        assert_eq!(a.len(), expected_rows, "{what}");
+        // The run moves on, so setting the state back is seen; the changed parameter
+        // changes it, so restoring the parameters is seen.
+        assert_ne!(
+            a[0][1..].to_vec(),
+            a[a.len() - 1][1..].to_vec(),
+            "{what}: the run does not move"
+        );
+        assert_ne!(rows("changed"), a, "{what}: {set} changes nothing");
+        for key in ["restored", "deserialized", "after"] {
+            assert_eq!(rows(key), a, "{what}: the run after `{key}` differs");
+        }
+        assert_eq!(result["corrupt_refused"], true, "{what}");
+        assert_eq!(result["truncated_refused"], true, "{what}");
+        assert!(
+            out.contains("fmi2DeSerializeFMUstate: the state's checksum does not match")
+                && out.contains("fmi2DeSerializeFMUstate: the state has"),
+            "{what}: the refusals are not logged:\n{out}"
+        );
+        if let Some((parameters, states)) = counts {
+            // The documented layout: 53 bytes of header and checksum, 9 a parameter,
+            // 8 a state.
+            assert_eq!(result["size"], 53 + 9 * parameters + 8 * states, "{what}");
+        }
     }
 }

@@ -5,7 +5,9 @@
 //! - Every bundled model (`models/`, `codegen/example/models/`) checks clean under
 //!   the strict policy, and the models in `models/` carry a unit on every parameter.
 //! - The checked units reach `ModelInfo` (states, outputs, parameters).
-//! - `units warn;` turns the contradictions into warnings.
+//! - `units warn;` turns the contradictions into warnings; the dimensions then say the
+//!   units do not check (`Dimensions::consistent`), as they say of a clean model that
+//!   they do.
 
 use bgc_lang::driver::{front_end, Until};
 use std::path::PathBuf;
@@ -158,6 +160,9 @@ fn units_warn_makes_contradictions_warnings() {
     let out = front_end(&path, &[], Until::System);
     assert!(!out.has_errors(), "{}", out.rendered());
     assert!(out.system.is_some());
+    assert!(!out.dimensions.as_ref().unwrap().consistent);
+    let clean = front_end(std::path::Path::new("../models/msd.bg"), &[], Until::Graph);
+    assert!(clean.dimensions.unwrap().consistent);
     assert!(
         out.rendered()
             .contains("warning: `r` is m but the modulus of TF `wheel`"),

@@ -11,6 +11,15 @@
                                               two Co-Simulation instances of one FMU in this
                                               process, stepped in turn; B gets NAME=VALUE
                                               before initialisation, A keeps the defaults
+  drive.py state FMU me|cs T1 T2 DT NAME=VALUE
+                                              JSON (last line): the outputs from T1 to T2
+                                              after fmi2GetFMUstate at T1 ("a"); with
+                                              NAME=VALUE set after it ("changed"); after
+                                              setting the state back ("restored"); after
+                                              a serialize/deserialize round trip
+                                              ("deserialized"); whether a corrupt and a
+                                              truncated buffer were refused; after the
+                                              refusals, the saved state once more ("after")
 """
 
 import json
@@ -150,7 +159,93 @@ def main(argv):
                 for row in r:
                     f.write(",".join(repr(v) for v in row) + "\n")
         return
+    if command == "state":
+        kind, t1, t2, dt = argv[2], float(argv[3]), float(argv[4]), float(argv[5])
+        name, value = argv[6].split("=", 1)
+        print(json.dumps(state_round_trips(md, unzipped, by_name, kind, t1, t2, dt, name, float(value))))
+        return
     raise SystemExit(f"unknown command {command}")
+
+
+def state_round_trips(md, unzipped, by_name, kind, t1, t2, dt, name, value):
+    from fmpy.fmi1 import FMICallException
+
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    n = len(md.derivatives)
+    if kind == "cs":
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="state")
+    else:
+        fmu = FMU2Model(guid=md.guid, unzipDirectory=unzipped,
+                        modelIdentifier=md.modelExchange.modelIdentifier, instanceName="state")
+    fmu.instantiate()
+    fmu.setupExperiment(tolerance=1e-10, startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    if kind == "me":
+        fmu.newDiscreteStates()
+        fmu.enterContinuousTimeMode()
+    pointer = np.ctypeslib.ctypes.POINTER(np.ctypeslib.ctypes.c_double)
+
+    def me_step(t, h):
+        # Classical Runge-Kutta on fmi2GetDerivatives: deterministic, so a run from a
+        # restored state repeats bit for bit.
+        x = np.zeros(n)
+        fmu.getContinuousStates(x.ctypes.data_as(pointer), n)
+
+        def f(tt, xx):
+            fmu.setTime(tt)
+            xx = np.ascontiguousarray(xx)
+            fmu.setContinuousStates(xx.ctypes.data_as(pointer), n)
+            dx = np.zeros(n)
+            fmu.getDerivatives(dx.ctypes.data_as(pointer), n)
+            return dx
+        k1 = f(t, x)
+        k2 = f(t + h / 2, x + h / 2 * k1)
+        k3 = f(t + h / 2, x + h / 2 * k2)
+        k4 = f(t + h, x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        fmu.setTime(t + h)
+        fmu.setContinuousStates(x.ctypes.data_as(pointer), n)
+
+    def run(t_from, t_to):
+        rows = []
+        for i in range(int(round((t_to - t_from) / dt))):
+            t = t_from + i * dt
+            if kind == "cs":
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+            else:
+                me_step(t, dt)
+            rows.append([t + dt] + fmu.getReal(outputs))
+        return rows
+
+    run(0.0, t1)
+    saved = fmu.getFMUstate()
+    serialized = fmu.serializeFMUstate(saved)
+    result = {"size": len(serialized), "a": run(t1, t2)}
+    fmu.setFMUstate(saved)
+    fmu.setReal([by_name[name].valueReference], [value])
+    result["changed"] = run(t1, t2)
+    fmu.setFMUstate(saved)
+    result["restored"] = run(t1, t2)
+    loaded = fmu.deSerializeFMUstate(serialized)
+    fmu.setFMUstate(loaded)
+    result["deserialized"] = run(t1, t2)
+    corrupt = bytearray(serialized)
+    corrupt[len(corrupt) // 2] ^= 0x10
+    for key, bad in (("corrupt_refused", bytes(corrupt)), ("truncated_refused", serialized[:-1])):
+        try:
+            fmu.deSerializeFMUstate(bad)
+            result[key] = False
+        except FMICallException:
+            result[key] = True
+    fmu.setFMUstate(saved)
+    result["after"] = run(t1, t2)
+    fmu.freeFMUstate(saved)
+    fmu.freeFMUstate(loaded)
+    fmu.terminate()
+    fmu.freeInstance()
+    return result
 
 
 if __name__ == "__main__":
