@@ -12,6 +12,16 @@
 //!   outputs and, with `--activity`, each bond's `activity.<bond>` and `work.<bond>`
 //!   (states integrated by the environment in Model Exchange, by the step in
 //!   Co-Simulation, and outputs).
+//! - Units: the checked ones of states and outputs, a derivative's its state's over s,
+//!   and J for activity and work (W their derivatives) when the model's units check
+//!   (`units::Dimensions::consistent`); every unit used is declared.
+//! - Descriptions: a parameter's, an output's and a storage element's state's come
+//!   from the model's comments (`bgc_lang::parse::comments`), with control and
+//!   bidirectional characters as visible escapes (`bgc_runtime::text`) and the markup
+//!   escaped by quick-xml; a declaration without a comment has no description.
+//! - FMU states can be got, set and serialized in both interfaces
+//!   (`canGetAndSetFMUstate`, `canSerializeFMUstate`; the format in
+//!   `bgc_runtime::fmi`).
 //! - `ModelStructure` lists the dependencies of every derivative and output on the
 //!   states, read from the equations (structural: a state an expression reads, through
 //!   any chain of assignments and linear loops).
