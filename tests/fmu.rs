@@ -566,7 +566,10 @@ fn descriptions_come_from_the_comments() {
     let (quarter_car, _) = declarations(&description_xml(quarter_car()));
     let description = |name: &str| quarter_car[name].description.as_deref();
     assert_eq!(description("tyre.k"), Some("spring rate"));
-    assert_eq!(description("m_s"), Some("sprung mass: a quarter of the body"));
+    assert_eq!(
+        description("m_s"),
+        Some("sprung mass: a quarter of the body")
+    );
     assert_eq!(description("g"), None);
     assert_eq!(description("body_velocity"), None);
 }
@@ -598,7 +601,13 @@ fn fmu_states_set_back_and_serialized_repeat_the_run() {
                 .as_array()
                 .unwrap()
                 .iter()
-                .map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect())
+                .map(|r| {
+                    r.as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|v| v.as_f64().unwrap())
+                        .collect()
+                })
                 .collect()
         };
         let a = rows("a");

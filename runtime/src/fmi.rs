@@ -293,12 +293,12 @@ impl InstanceState {
         let version = u32::from_le_bytes(reader.array());
         if version != STATE_FORMAT_VERSION {
             return Err(format!(
-                "the state is in format version {version}, and this FMU reads version                  {STATE_FORMAT_VERSION}: serialize it again with this FMU"
+                "the state is in format version {version}, and this FMU reads version {STATE_FORMAT_VERSION}: serialize it again with this FMU"
             ));
         }
         if bytes.len() != expected {
             return Err(format!(
-                "the state has {} bytes, and a state of this FMU ({np} parameters, {ns}                  states) has {expected}",
+                "the state has {} bytes, and a state of this FMU ({np} parameters, {ns} states) has {expected}",
                 bytes.len()
             ));
         }
@@ -315,7 +315,7 @@ impl InstanceState {
         );
         if (saved_np, saved_ns) != (np as u64, ns as u64) {
             return Err(format!(
-                "the state has {saved_np} parameters and {saved_ns} states, this FMU                  {np} and {ns}"
+                "the state has {saved_np} parameters and {saved_ns} states, this FMU {np} and {ns}"
             ));
         }
         let [code] = reader.array();
@@ -1114,7 +1114,7 @@ pub mod calls {
         let serialized = saved.serialize(&i.guid);
         if bytes.len() < serialized.len() {
             return i.error(&format!(
-                "fmi2SerializeFMUstate: the buffer has {} bytes, the state needs {}                  (fmi2SerializedFMUstateSize)",
+                "fmi2SerializeFMUstate: the buffer has {} bytes, the state needs {} (fmi2SerializedFMUstateSize)",
                 bytes.len(),
                 serialized.len()
             ));

@@ -45,7 +45,10 @@ mod tests {
             "N/\\u{202e}m\\u{0007}\nm·s"
         );
         assert!(is_bidi_control('\u{2067}') && !is_bidi_control('a'));
-        assert_eq!(escape_controls("a\u{fffe}b\u{1ffff}"), "a\\u{fffe}b\\u{1ffff}");
+        assert_eq!(
+            escape_controls("a\u{fffe}b\u{1ffff}"),
+            "a\\u{fffe}b\\u{1ffff}"
+        );
         assert!(is_noncharacter('\u{fdd0}') && !is_noncharacter('\u{fffd}'));
     }
 }

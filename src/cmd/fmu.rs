@@ -40,8 +40,8 @@ use std::process::ExitCode;
 use bgc_lang::driver::Compiled;
 use bgc_lang::equations::ir::{Leaf, Step, System};
 use bgc_lang::units::{parse_unit, Dim};
-use bgc_runtime::text::escape_controls;
 use bgc_runtime::fmi::Layout;
+use bgc_runtime::text::escape_controls;
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 
 use super::build;

@@ -89,7 +89,10 @@ mod tests {
             ("param k = 1;\n", "param k = 1;"),
             ("// blank line between\n\nparam k = 1;", "param k = 1;"),
             ("param a = 1; param k = 2; // a's line\n", "param a = 1;"),
-            ("// a's comment\nparam a = 1; param k = 2;\n", "param k = 2;"),
+            (
+                "// a's comment\nparam a = 1; param k = 2;\n",
+                "param k = 2;",
+            ),
             ("param k = 1; /* block */\n", "param k = 1;"),
             ("param k = 1; //   \n", "param k = 1;"),
         ] {

@@ -33,12 +33,7 @@ impl El<'_> {
         for i in 0..self.outputs.len() {
             let (name, (expr, scope), span, description) = {
                 let o = &self.outputs[i];
-                (
-                    o.name.clone(),
-                    o.src.clone(),
-                    o.span,
-                    o.description.clone(),
-                )
+                (o.name.clone(), o.src.clone(), o.span, o.description.clone())
             };
             let mut ctx = self.ctx(Place::Signal, &name);
             let expr = self.resolve(&expr, scope, &mut ctx);
