@@ -58,7 +58,7 @@ def fmu(path, kind):
 
 ways = [
     ("bgc simulate", command([bgc, "simulate", "models/truck.bg", *flags])),
-    ("simulator of bgc build", command([simulator, *flags])),
+    ("simulator of bgc build", command([simulator, "simulate", *flags])),
     ("FMU, Model Exchange (fmpy CVode)", fmu(f"{work}/truck.fmu", "ModelExchange")),
     ("FMU, Co-Simulation (fmi2DoStep)", fmu(f"{work}/truck.fmu", "CoSimulation")),
     ("FMU --activity, Model Exchange", fmu(f"{work}/truck_activity.fmu", "ModelExchange")),

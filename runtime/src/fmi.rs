@@ -1093,12 +1093,14 @@ pub mod calls {
         }
     }
 
-    pub fn serialized_state_size(
+    /// # Safety
+    /// Non-null `state` is a state of this FMU (the standard's contract).
+    pub unsafe fn serialized_state_size(
         i: &mut Instance,
         state: *mut c_void,
         size: &mut usize,
     ) -> Fmi2Status {
-        // SAFETY: the standard's contract: a state of this FMU.
+        // SAFETY: by the caller's contract.
         let Some(saved) = (unsafe { saved(state) }) else {
             return i.error("fmi2SerializedFMUstateSize: a null state");
         };
@@ -1106,8 +1108,14 @@ pub mod calls {
         FMI2_OK
     }
 
-    pub fn serialize_state(i: &mut Instance, state: *mut c_void, bytes: &mut [u8]) -> Fmi2Status {
-        // SAFETY: the standard's contract: a state of this FMU.
+    /// # Safety
+    /// Non-null `state` is a state of this FMU (the standard's contract).
+    pub unsafe fn serialize_state(
+        i: &mut Instance,
+        state: *mut c_void,
+        bytes: &mut [u8],
+    ) -> Fmi2Status {
+        // SAFETY: by the caller's contract.
         let Some(saved) = (unsafe { saved(state) }) else {
             return i.error("fmi2SerializeFMUstate: a null state");
         };
@@ -1383,7 +1391,7 @@ macro_rules! export_fmi2 {
                     return FMI2_ERROR;
                 }
                 unsafe {
-                    with_instance(c, "fmi2SerializedFMUstateSize", |i| {
+                    with_instance(c, "fmi2SerializedFMUstateSize", |i| unsafe {
                         calls::serialized_state_size(i, state, &mut *size)
                     })
                 }
@@ -1396,7 +1404,7 @@ macro_rules! export_fmi2 {
                 size: usize,
             ) -> Fmi2Status {
                 unsafe {
-                    with_instance(c, "fmi2SerializeFMUstate", |i| {
+                    with_instance(c, "fmi2SerializeFMUstate", |i| unsafe {
                         calls::serialize_state(i, state, slice_mut(bytes as *mut u8, size))
                     })
                 }
