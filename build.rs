@@ -1,4 +1,5 @@
-//! Embeds the runtime's sources, the workspace manifest and its lock file in `bgc`, so
+//! Embeds the runtime's sources and assets (the plots' font), the workspace manifest and
+//! its lock file in `bgc`, so
 //! an installed `bgc` (no source tree) can write the runtime crate out and build
 //! simulators against it (`src/cmd/build/source.rs`).
 
@@ -21,10 +22,11 @@ fn main() {
     let runtime = root.join("runtime");
     let mut files = vec![runtime.join("Cargo.toml")];
     collect(&runtime.join("src"), &mut files);
+    collect(&runtime.join("assets"), &mut files);
     files.sort();
     // `{:?}` of a str is a valid Rust string literal, whatever the path holds.
     let literal = |p: &Path| format!("{:?}", p.to_str().expect("UTF-8 source path"));
-    let mut out = String::from("pub const RUNTIME_FILES: &[(&str, &str)] = &[\n");
+    let mut out = String::from("pub const RUNTIME_FILES: &[(&str, &[u8])] = &[\n");
     for file in &files {
         let relative = file.strip_prefix(&runtime).expect("under runtime/");
         let relative = relative
@@ -33,7 +35,7 @@ fn main() {
             .collect::<Vec<_>>()
             .join("/");
         out.push_str(&format!(
-            "    ({:?}, include_str!({})),\n",
+            "    ({:?}, include_bytes!({})),\n",
             relative,
             literal(file)
         ));
@@ -52,6 +54,7 @@ fn main() {
     std::fs::write(&dest, out).expect("write runtime_sources.rs");
     for watched in [
         "runtime/src",
+        "runtime/assets",
         "runtime/Cargo.toml",
         "Cargo.toml",
         "Cargo.lock",

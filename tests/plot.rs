@@ -1,17 +1,16 @@
 //! Plots as a user draws them (`bgc simulate --plot`, `bgc plot`, `bgc activity
 //! --plot`), checked by parsing the SVG: the elements it must hold, the axis labels,
 //! the number of series, and that the drawn points are the data (an affine image of
-//! the CSV's numbers).
+//! the CSV's numbers). The PNG of the same plot is decoded and checked against its SVG:
+//! the same size, the same series' colours, bars of the same area, text in the places
+//! of the labels.
 
 mod common;
-use common::{bgc, text};
-use std::path::{Path, PathBuf};
+use common::{bgc, text, usage_error};
+use std::path::Path;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-plot-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    common::temp_dir("plot", name)
 }
 
 /// One SVG element: its tag, its attributes and the text directly inside it.
@@ -292,14 +291,141 @@ fn plot_refuses_bad_input_with_the_place_and_the_fix() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(err.contains("did you mean `body.p`?"), "{err}");
-    let out = bgc(&["plot", csv_s, "-o", dir.join("r.png").to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("SVG only"),
-        "{}",
-        text(&out.stderr)
+    let pdf = dir.join("r.pdf");
+    usage_error(
+        &["plot", csv_s, "-o", pdf.to_str().unwrap()],
+        &["r.pdf: plots are written as SVG or PNG", ".svg or .png"],
     );
-    assert!(!svg.exists());
+    assert!(!svg.exists() && !pdf.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn simulate_and_activity_refuse_a_plot_that_is_neither_svg_nor_png() {
+    let dir = temp_dir("bad-extension");
+    for (command, file) in [("simulate", "run.jpg"), ("activity", "activity.pdf")] {
+        let plot = dir.join(file);
+        usage_error(
+            &[
+                command,
+                "models/msd.bg",
+                "--interpret",
+                "--plot",
+                plot.to_str().unwrap(),
+            ],
+            &[file, "plots are written as SVG or PNG", ".svg or .png"],
+        );
+        assert!(!plot.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A decoded PNG: 8-bit RGB, row by row from the top (anything else fails the test).
+struct Image {
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+}
+
+fn read_png(path: &Path) -> Image {
+    let bytes = std::fs::read(path).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
+    let mut rgb = vec![0; reader.output_buffer_size().unwrap()];
+    let frame = reader.next_frame(&mut rgb).unwrap();
+    assert_eq!(frame.color_type, png::ColorType::Rgb);
+    assert_eq!(frame.bit_depth, png::BitDepth::Eight);
+    rgb.truncate(frame.buffer_size());
+    Image {
+        width: frame.width,
+        height: frame.height,
+        rgb,
+    }
+}
+
+impl Image {
+    /// How many pixels in `x0..x1` × `y0..y1` satisfy `pick`.
+    fn count(&self, (x0, x1): (u32, u32), (y0, y1): (u32, u32), pick: impl Fn([u8; 3]) -> bool) -> usize {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let i = 3 * (y * self.width + x) as usize;
+                pick([self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
+            })
+            .count()
+    }
+
+    /// Pixels of exactly the colour `#RRGGBB`, anywhere.
+    fn of_colour(&self, hex: &str) -> usize {
+        let c = u32::from_str_radix(hex.trim_start_matches('#'), 16).unwrap();
+        let rgb = [(c >> 16) as u8, (c >> 8) as u8, c as u8];
+        self.count((0, self.width), (0, self.height), |p| p == rgb)
+    }
+
+    /// Dark pixels (text, axes) in a rectangle.
+    fn dark(&self, xs: (u32, u32), ys: (u32, u32)) -> usize {
+        self.count(xs, ys, |p| p.iter().map(|&c| c as u32).sum::<u32>() < 300)
+    }
+}
+
+/// The SVG's width and height in pixels.
+fn svg_size(elements: &[Element]) -> (u32, u32) {
+    let root = elements.iter().find(|e| e.tag == "svg").expect("an <svg> root");
+    let px = |a: &str| root.attr(a).unwrap().trim_end_matches("px").parse().unwrap();
+    (px("width"), px("height"))
+}
+
+/// The palette's colours (the series' strokes are drawn in them, in order).
+const PALETTE: [&str; 7] = [
+    "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000",
+];
+
+#[test]
+fn plot_png_is_the_svg_figure_as_pixels() {
+    let dir = temp_dir("png");
+    let csv = dir.join("result.csv");
+    let mut body = String::from("time [s],x [m],F [N],y [m]\n");
+    for i in 0..50 {
+        let t = i as f64 * 0.1;
+        body.push_str(&format!("{t},{},{},{}\n", t.sin(), 1000.0 * t.cos(), t * t));
+    }
+    std::fs::write(&csv, body).unwrap();
+    let draw = |file: &str| {
+        let path = dir.join(file);
+        let out = bgc(&["plot", csv.to_str().unwrap(), "-o", path.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        path
+    };
+    let (svg, png) = (draw("result.svg"), draw("result.png"));
+    let elements = read_svg(&svg);
+    let image = read_png(&png);
+    assert_eq!((image.width, image.height), svg_size(&elements));
+    assert_eq!((image.width, image.height), (900, 120 + 2 * 320), "two panels");
+    // The series the SVG draws, by their stroke colours, are the ones the PNG draws.
+    let strokes: Vec<String> = elements
+        .iter()
+        .filter(|e| e.tag == "polyline" && points(e).len() > 10)
+        .map(|e| e.attr("stroke").unwrap().to_uppercase())
+        .collect();
+    assert_eq!(strokes, PALETTE[..3], "three series in the palette's order");
+    for colour in &PALETTE[..3] {
+        assert!(image.of_colour(colour) > 300, "no {colour} curve in the PNG");
+    }
+    for colour in &PALETTE[3..6] {
+        assert_eq!(image.of_colour(colour), 0, "{colour} is no series");
+    }
+    // Text: the title across the top, each panel's upright y-axis name in the strip
+    // left of its tick numbers (nothing else is drawn there), its time axis's name.
+    assert!(image.dark((0, 900), (0, 30)) > 100, "no title");
+    for panel in 0..2 {
+        let top = 40 + panel * 360;
+        assert!(image.dark((12, 34), (top + 60, top + 260)) > 50, "no y name in panel {panel}");
+        assert!(image.dark((300, 600), (top + 330, top + 360)) > 50, "no time name in panel {panel}");
+    }
+    let sizes = [std::fs::metadata(&svg).unwrap().len(), std::fs::metadata(&png).unwrap().len()];
+    eprintln!("result.svg {} bytes, result.png {} bytes", sizes[0], sizes[1]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -414,6 +540,30 @@ fn activity_plot_has_a_bar_per_top_bond_and_per_boundary_bond() {
         labels.iter().any(|t| t.starts_with("relative activity")),
         "{labels:?}"
     );
+
+    // The same report as PNG: the same size, and in each bar colour the area of the
+    // SVG's bars of that colour (each bar's pixels, give or take its outline).
+    let png = dir.join("activity.png");
+    let out = bgc(&[
+        "activity",
+        "models/quarter_car.bg",
+        "--interpret",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let image = read_png(&png);
+    assert_eq!((image.width, image.height), svg_size(&elements));
+    for colour in ["#0072B2", "#D55E00"] {
+        let of_colour: Vec<&&Element> = bars.iter().filter(|b| b.attr("fill") == Some(colour)).collect();
+        let area: f64 = of_colour.iter().map(|b| num(b, "width") * num(b, "height")).sum();
+        let outline: f64 = of_colour.iter().map(|b| 2.0 * (num(b, "width") + num(b, "height")) + 4.0).sum();
+        let pixels = image.of_colour(colour) as f64;
+        assert!(
+            (pixels - area).abs() <= outline,
+            "{colour}: {pixels} pixels, the SVG's bars cover {area}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -440,5 +590,13 @@ fn a_compiled_simulator_draws_the_plot_too() {
     );
     let column = |c: usize| rows.iter().map(|r| r[c]).collect::<Vec<f64>>();
     assert_draws(&drawn[0], &column(0), &column(1));
+    // The same simulator writes PNG, with the text in its built-in font.
+    let png = dir.join("msd.png");
+    let out = bgc(&["simulate", "models/msd.bg", "--plot", png.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let image = read_png(&png);
+    assert_eq!((image.width, image.height), svg_size(&elements));
+    assert!(image.dark((0, image.width), (0, 30)) > 100, "no title");
+    assert!(image.of_colour(PALETTE[0]) > 300, "no first curve");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -326,7 +326,7 @@ pub fn run_simulate_plotted(
     plot: &crate::plot::PlotArg,
 ) -> ExitCode {
     let info = model.info();
-    if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_svg_path) {
+    if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_plot_path) {
         return usage(&e);
     }
     let overrides = match parse_overrides(info, &args.set) {
@@ -370,7 +370,7 @@ pub fn run_activity_plotted(
     plot: &crate::plot::PlotArg,
 ) -> ExitCode {
     let info = model.info();
-    if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_svg_path) {
+    if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_plot_path) {
         return usage(&e);
     }
     let overrides = match parse_overrides(info, &args.sim.set) {

@@ -1,5 +1,5 @@
-//! Plots as SVG (plotters' SVG backend): outputs against time, the activity of the
-//! top bonds and the relative activity of each group's boundary bonds.
+//! Plots as SVG or PNG, chosen by the file name's extension: outputs against time, the
+//! activity of the top bonds and the relative activity of each group's boundary bonds.
 //!
 //! Guarantees:
 //! - Every axis carries a name, with the unit in brackets where it is known
@@ -9,12 +9,18 @@
 //!   each (series without a unit share a panel when their magnitudes are within a
 //!   factor of 10). Each series is one `<polyline>` (or several where it has non-finite values:
 //!   the line breaks there instead of jumping).
+//! - SVG and PNG are drawn by the same code (generic over plotters' `DrawingBackend`),
+//!   so both hold the same panels, axes, labels and legends. PNG is plotters' bitmap
+//!   backend, encoded as 8-bit RGB by the `png` crate; its text is drawn with DejaVu Sans,
+//!   built into the runtime (`runtime/assets/`, licence beside it), so no system font
+//!   library is needed. Every plot, SVG too, measures its text with that font.
 //! - Names from a model or a CSV header become SVG text only escaped (plotters escapes
 //!   `<`, `>`, `&`, `"`); control and bidirectional-override characters, which XML
 //!   cannot hold or which would reorder the text a reader sees, are written as `\u{..}`.
-//! - Only SVG is written: a file name ending in anything but `.svg` is refused with a
-//!   message (plotters' bitmap backend needs system font libraries to draw text).
+//! - A file name ending in anything but `.svg` or `.png` is refused with a message
+//!   naming both ([`check_plot_path`]).
 
+use std::error::Error;
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
@@ -22,13 +28,13 @@ use plotters::prelude::*;
 
 use crate::activity::ActivityReport;
 
-/// The `--plot FILE.svg` option of `simulate` and `activity`.
+/// The `--plot FILE.svg|FILE.png` option of `simulate` and `activity`.
 #[derive(clap::Args, Clone, Debug, Default, PartialEq)]
 pub struct PlotArg {
-    /// Also draw the result as SVG: the columns against time (`simulate`), or the
-    /// activity of the top bonds and each group's RA against the threshold
-    /// (`activity`).
-    #[arg(long = "plot", value_name = "FILE.svg")]
+    /// Also draw the result, as SVG or PNG by the file name's extension: the columns
+    /// against time (`simulate`), or the activity of the top bonds and each group's RA
+    /// against the threshold (`activity`).
+    #[arg(long = "plot", value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
 }
 
@@ -90,21 +96,93 @@ pub fn safe_text(s: &str) -> String {
 
 pub use crate::text::is_bidi_control;
 
-/// Refuses a path that is not `.svg`, saying why.
-pub fn check_svg_path(path: &Path) -> Result<(), String> {
-    let svg = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    if svg {
-        Ok(())
+/// The file formats a plot is written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotFormat {
+    Svg,
+    Png,
+}
+
+/// The format a plot file name asks for by its extension (`.svg`, `.png`, in any case),
+/// or a message naming both.
+pub fn check_plot_path(path: &Path) -> Result<PlotFormat, String> {
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if extension.eq_ignore_ascii_case("svg") {
+        Ok(PlotFormat::Svg)
+    } else if extension.eq_ignore_ascii_case("png") {
+        Ok(PlotFormat::Png)
     } else {
         Err(format!(
-            "{}: plots are written as SVG only; give a file name ending in .svg \
-             (convert to PNG with e.g. `rsvg-convert -o plot.png plot.svg`)",
+            "{}: plots are written as SVG or PNG, chosen by the extension; give a file \
+             name ending in .svg or .png",
             path.display()
         ))
     }
+}
+
+/// DejaVu Sans, the font of every plot's text (licence: `runtime/assets/DejaVuSans-LICENSE.txt`).
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Registers the built-in font as plotters' `sans-serif`, once per process. plotters
+/// measures text with it for every backend (legend boxes, label areas) and draws it
+/// for the bitmap one, so this runs before any plot, the sweep's maps included.
+pub(crate) fn register_fonts() -> Result<(), String> {
+    static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the built-in font DejaVu Sans does not parse".to_string())
+        })
+        .clone()
+}
+
+/// A picture drawn the same way on any plotters backend.
+trait Figure {
+    /// Width and height in pixels.
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), Box<dyn Error>>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Draws `figure` into `path` in `format`.
+fn render(path: &Path, format: PlotFormat, figure: &impl Figure) -> Result<(), Box<dyn Error>> {
+    register_fonts()?;
+    let (width, height) = figure.size();
+    match format {
+        PlotFormat::Svg => {
+            let root = SVGBackend::new(path, (width, height)).into_drawing_area();
+            figure.draw(&root)?;
+            root.present()?;
+        }
+        PlotFormat::Png => write_png(path, (width, height), &bitmap(figure)?)?,
+    }
+    Ok(())
+}
+
+/// The figure drawn into 8-bit RGB pixels, row by row from the top.
+fn bitmap(figure: &impl Figure) -> Result<Vec<u8>, Box<dyn Error>> {
+    register_fonts()?;
+    let (width, height) = figure.size();
+    let mut rgb = vec![0u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
+        figure.draw(&root)?;
+        root.present()?;
+    }
+    Ok(rgb)
+}
+
+/// Writes 8-bit RGB pixels, row by row from the top, as a PNG file.
+fn write_png(path: &Path, (width, height): (u32, u32), rgb: &[u8]) -> Result<(), Box<dyn Error>> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut encoder = png::Encoder::new(file, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(())
 }
 
 /// The colours of successive series (colour-blind safe, Okabe-Ito).
@@ -186,14 +264,15 @@ fn panels(series: &[Series]) -> Vec<(Option<&str>, Vec<usize>)> {
     out
 }
 
-/// Writes `series` against `time` to `path` (SVG), titled `title`.
+/// Writes `series` against `time` to `path` (SVG or PNG by its extension), titled
+/// `title`.
 pub fn write_time_plot(
     path: &Path,
     title: &str,
     time: &Series,
     series: &[Series],
 ) -> Result<(), String> {
-    check_svg_path(path)?;
+    let format = check_plot_path(path)?;
     if series.is_empty() {
         return Err(format!("{}: nothing to plot (no columns)", path.display()));
     }
@@ -206,29 +285,46 @@ pub fn write_time_plot(
             time.values.len()
         ));
     }
-    let groups = panels(series);
-    let height = 120 + 320 * groups.len() as u32;
-    draw_time_plot(path, title, time, series, &groups, height)
-        .map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
+    let plot = TimePlot {
+        title,
+        time,
+        series,
+        groups: panels(series),
+    };
+    render(path, format, &plot).map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
 }
 
-fn draw_time_plot(
-    path: &Path,
-    title: &str,
-    time: &Series,
-    series: &[Series],
-    groups: &[(Option<&str>, Vec<usize>)],
-    height: u32,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (900, height)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let root = root.titled(&safe_text(title), ("sans-serif", 20))?;
-    let areas = root.split_evenly((groups.len(), 1));
-    let (t0, t1) = range(time.values.iter().copied());
-    let (t0, t1) = match (time.values.first(), time.values.last()) {
-        (Some(a), Some(b)) if a.is_finite() && b.is_finite() && b > a => (*a, *b),
-        _ => (t0, t1),
-    };
+/// Series against time, one panel per group of [`panels`].
+struct TimePlot<'a> {
+    title: &'a str,
+    time: &'a Series,
+    series: &'a [Series],
+    groups: Vec<(Option<&'a str>, Vec<usize>)>,
+}
+
+impl Figure for TimePlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (900, 120 + 320 * self.groups.len() as u32)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), Box<dyn Error>>
+    where
+        DB::ErrorType: 'static,
+    {
+        let TimePlot {
+            title,
+            time,
+            series,
+            ref groups,
+        } = *self;
+        root.fill(&WHITE)?;
+        let root = root.titled(&safe_text(title), ("sans-serif", 20))?;
+        let areas = root.split_evenly((groups.len(), 1));
+        let (t0, t1) = range(time.values.iter().copied());
+        let (t0, t1) = match (time.values.first(), time.values.last()) {
+            (Some(a), Some(b)) if a.is_finite() && b.is_finite() && b > a => (*a, *b),
+            _ => (t0, t1),
+        };
     let time_label = axis_label(&time.name, time.unit.as_deref());
     for ((unit, members), area) in groups.iter().zip(&areas) {
         let (lo, hi) = range(
@@ -280,21 +376,24 @@ fn draw_time_plot(
             .position(SeriesLabelPosition::UpperRight)
             .draw()?;
     }
-    root.present()?;
     Ok(())
+}
 }
 
 /// How many bonds the activity plot shows, most active first.
 pub const TOP_BONDS: usize = 15;
 
-/// Writes the activity plot of `report` to `path` (SVG): the activity of the
-/// [`TOP_BONDS`] most active bonds, then for each group (groups with the same members
-/// once) the RA of its boundary bonds at their outside junctions against the
-/// threshold, as horizontal bars with their values written beside them.
+/// Writes the activity plot of `report` to `path` (SVG or PNG by its extension): the
+/// activity of the [`TOP_BONDS`] most active bonds, then for each group (groups with
+/// the same members once) the RA of its boundary bonds at their outside junctions
+/// against the threshold, as horizontal bars with their values written beside them.
 pub fn write_activity_plot(path: &Path, report: &ActivityReport) -> Result<(), String> {
-    check_svg_path(path)?;
-    draw_activity_plot(path, report)
-        .map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
+    let format = check_plot_path(path)?;
+    let plot = ActivityPlot {
+        model: &report.model,
+        charts: activity_charts(report),
+    };
+    render(path, format, &plot).map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
 }
 
 /// One bar chart: `(label, value)` bars.
@@ -374,32 +473,42 @@ fn chart_height(b: &Bars) -> u32 {
     CHART_FRAME + BAR_ROW * b.bars.len().max(1) as u32
 }
 
-fn draw_activity_plot(
-    path: &Path,
-    report: &ActivityReport,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let charts = activity_charts(report);
-    let heights: Vec<u32> = charts.iter().map(chart_height).collect();
-    let total: u32 = 50 + heights.iter().sum::<u32>();
-    let root = SVGBackend::new(path, (900, total)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut rest = root.titled(
-        &safe_text(&format!("{}: bond activity", report.model)),
-        ("sans-serif", 20),
-    )?;
-    for (chart, h) in charts.iter().zip(&heights) {
-        let (area, below) = rest.split_vertically(*h);
-        draw_bars(&area, chart)?;
-        rest = below;
-    }
-    root.present()?;
-    Ok(())
+/// The bar charts of one activity report, stacked under its title.
+struct ActivityPlot<'a> {
+    model: &'a str,
+    charts: Vec<Bars>,
 }
 
-fn draw_bars(
-    area: &DrawingArea<SVGBackend, Shift>,
+impl Figure for ActivityPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (900, 50 + self.charts.iter().map(chart_height).sum::<u32>())
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), Box<dyn Error>>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let mut rest = root.titled(
+            &safe_text(&format!("{}: bond activity", self.model)),
+            ("sans-serif", 20),
+        )?;
+        for chart in &self.charts {
+            let (area, below) = rest.split_vertically(chart_height(chart));
+            draw_bars(&area, chart)?;
+            rest = below;
+        }
+        Ok(())
+    }
+}
+
+fn draw_bars<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     chart: &Bars,
-) -> Result<(), Box<dyn std::error::Error>> {
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
     let n = chart.bars.len();
     let max = chart
         .bars
@@ -552,6 +661,100 @@ mod tests {
                 (None, vec![4])
             ]
         );
+    }
+
+    #[test]
+    fn the_format_comes_from_the_extension() {
+        assert_eq!(check_plot_path(Path::new("a/run.svg")), Ok(PlotFormat::Svg));
+        assert_eq!(check_plot_path(Path::new("RUN.SVG")), Ok(PlotFormat::Svg));
+        assert_eq!(check_plot_path(Path::new("run.png")), Ok(PlotFormat::Png));
+        assert_eq!(check_plot_path(Path::new("run.Png")), Ok(PlotFormat::Png));
+        for refused in ["run.pdf", "run", "run.png.txt", ".png"] {
+            let e = check_plot_path(Path::new(refused)).unwrap_err();
+            assert!(
+                e.starts_with(refused) && e.contains(".svg") && e.contains(".png"),
+                "{e}"
+            );
+        }
+    }
+
+    /// The plot of `series` against `time`, titled `title`.
+    fn time_plot<'a>(title: &'a str, time: &'a Series, series: &'a [Series]) -> TimePlot<'a> {
+        TimePlot {
+            title,
+            time,
+            series,
+            groups: panels(series),
+        }
+    }
+
+    fn ramp(name: &str, unit: Option<&str>) -> Series {
+        Series {
+            name: name.into(),
+            unit: unit.map(String::from),
+            values: (0..50).map(|i| (i as f64 * 0.2).sin()).collect(),
+        }
+    }
+
+    /// The pixels of `rgb` (`width` wide) in the rectangle `x0..x1` × `y0..y1` that are
+    /// dark (text and axes are black; the background is white).
+    fn dark_pixels(rgb: &[u8], width: u32, (x0, x1): (u32, u32), (y0, y1): (u32, u32)) -> usize {
+        let mut n = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = 3 * (y * width + x) as usize;
+                if rgb[i..i + 3].iter().map(|&c| c as u32).sum::<u32>() < 300 {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn png_text_is_drawn_with_the_built_in_font() {
+        let time = ramp("time", Some("s"));
+        let series = [ramp("x_body", Some("m"))];
+        let titled = bitmap(&time_plot("quarter car", &time, &series)).unwrap();
+        let untitled = bitmap(&time_plot("", &time, &series)).unwrap();
+        let (width, height) = time_plot("", &time, &series).size();
+        assert_eq!(titled.len(), 3 * (width * height) as usize);
+        // The title is text in the top rows, and nothing else is drawn there.
+        assert!(dark_pixels(&titled, width, (0, width), (0, 28)) > 100);
+        assert_eq!(dark_pixels(&untitled, width, (0, width), (0, 28)), 0);
+        // The y axis's name, `x_body [m]` turned upright, is the only ink in the strip
+        // left of the tick labels; another name draws other pixels there.
+        let strip = (12, 34);
+        let rows = (60, height - 60);
+        assert!(dark_pixels(&titled, width, strip, rows) > 50);
+        let renamed = [ramp("y", Some("m"))];
+        let other = bitmap(&time_plot("quarter car", &time, &renamed)).unwrap();
+        assert!(dark_pixels(&other, width, strip, rows) < dark_pixels(&titled, width, strip, rows));
+        // The time axis's name and the tick numbers below the plot.
+        assert!(dark_pixels(&titled, width, (100, width), (height - 45, height)) > 100);
+    }
+
+    #[test]
+    fn png_files_decode_to_the_drawn_pixels() {
+        let time = ramp("time", Some("s"));
+        let series = [ramp("x", Some("m")), ramp("F", Some("N"))];
+        let plot = time_plot("two panels", &time, &series);
+        let rgb = bitmap(&plot).unwrap();
+        let path = std::env::temp_dir().join(format!("bgc-plot-unit-{}.png", std::process::id()));
+        write_png(&path, plot.size(), &rgb).unwrap();
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+        let frame = reader.next_frame(&mut pixels).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!((frame.width, frame.height), (900, 120 + 2 * 320));
+        assert_eq!(frame.color_type, png::ColorType::Rgb);
+        assert_eq!(frame.bit_depth, png::BitDepth::Eight);
+        assert_eq!(&pixels[..frame.buffer_size()], &rgb[..]);
+        // Both series are drawn in their palette colours.
+        for c in [colour(0), colour(1)] {
+            assert!(rgb.chunks(3).filter(|p| *p == [c.0, c.1, c.2]).count() > 200);
+        }
     }
 
     #[test]

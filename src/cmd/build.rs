@@ -95,8 +95,8 @@ pub fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
 /// `crate_dir` is where the crate goes (default `<target>/bgc-models/crates/<bin>`). With `always`
 /// false a binary that already exists for the same generated code is reused without
 /// running cargo.
-/// The runtime crate's manifest and sources, as one text to hash: every file under
-/// `src/`, in path order, with its path.
+/// The runtime crate's manifest, sources and assets, as one text to hash: every file
+/// under `src/` and `assets/`, in path order, with its path.
 fn runtime_fingerprint(runtime: &Path) -> String {
     fn collect(dir: &Path, files: &mut Vec<PathBuf>) {
         let Ok(entries) = std::fs::read_dir(dir) else {
@@ -113,13 +113,19 @@ fn runtime_fingerprint(runtime: &Path) -> String {
     }
     let mut files = vec![runtime.join("Cargo.toml")];
     collect(&runtime.join("src"), &mut files);
+    collect(&runtime.join("assets"), &mut files);
     files.sort();
     let mut text = String::new();
     for f in files {
         text.push_str(&f.display().to_string());
         text.push('\n');
-        if let Ok(contents) = std::fs::read_to_string(&f) {
-            text.push_str(&contents);
+        match std::fs::read(&f).map(String::from_utf8) {
+            Ok(Ok(contents)) => text.push_str(&contents),
+            // A binary asset (the plots' font) enters by its hash.
+            Ok(Err(binary)) => {
+                text.push_str(&format!("{:016x}", content_hash_bytes(binary.as_bytes())))
+            }
+            Err(_) => {}
         }
     }
     text

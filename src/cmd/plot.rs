@@ -1,12 +1,13 @@
-//! `bgc plot RESULTS.csv [--columns NAMES] [--x COLUMN] -o FILE.svg`: draws columns of
-//! an existing CSV result (what `bgc simulate` writes) against its first column, as
-//! `bgc simulate --plot` does.
+//! `bgc plot RESULTS.csv [--columns NAMES] [--x COLUMN] -o FILE.svg|FILE.png`: draws
+//! columns of an existing CSV result (what `bgc simulate` writes) against its first
+//! column, as `bgc simulate --plot` does, as SVG or PNG by the output's extension.
 //!
 //! A header `x_body [m]` names the column `x_body` with the unit `m`; columns of one
 //! unit share a panel with a legend, different units get stacked panels (see
 //! [`bgc_runtime::plot`]). Exit codes: 0 drawn; 1 the file cannot be read or a cell is
-//! not a number (file, line and column in the message) or the SVG cannot be written; 2
-//! bad arguments (an unknown column lists the columns and suggests the closest).
+//! not a number (file, line and column in the message) or the plot cannot be written; 2
+//! bad arguments (an unknown column lists the columns and suggests the closest; an
+//! output that is neither `.svg` nor `.png`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,13 +30,13 @@ pub struct Args {
     /// The plot's title (default: the file's name).
     #[arg(long)]
     pub title: Option<String>,
-    /// The SVG file to write.
-    #[arg(short = 'o', long = "output", value_name = "FILE.svg")]
+    /// The plot to write: SVG or PNG, by the extension (`.svg`, `.png`).
+    #[arg(short = 'o', long = "output", value_name = "FILE.svg|FILE.png")]
     pub output: PathBuf,
 }
 
 pub fn run(args: Args) -> ExitCode {
-    if let Err(e) = bgc_runtime::plot::check_svg_path(&args.output) {
+    if let Err(e) = bgc_runtime::plot::check_plot_path(&args.output) {
         eprintln!("error: {e}");
         return ExitCode::from(2);
     }

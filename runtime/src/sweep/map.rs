@@ -145,6 +145,7 @@ impl Field<'_> {
     }
 
     fn draw(&self, path: &Path, model: &str) -> Result<(), Box<dyn std::error::Error>> {
+        crate::plot::register_fonts()?;
         let (nx, ny) = (self.x.values.len(), self.y.values.len());
         let root = SVGBackend::new(path, (900, 640)).into_drawing_area();
         root.fill(&WHITE)?;

@@ -21,8 +21,9 @@
 
 use std::path::{Path, PathBuf};
 
-/// The runtime's `Cargo.toml` and `src/` files (paths relative to `runtime/`), and the
-/// workspace's manifest and lock file, as this `bgc` was built with them.
+/// The runtime's `Cargo.toml`, `src/` and `assets/` files (paths relative to
+/// `runtime/`), and the workspace's manifest and lock file, as this `bgc` was built
+/// with them.
 mod embedded {
     include!(concat!(env!("OUT_DIR"), "/runtime_sources.rs"));
 }
@@ -137,21 +138,21 @@ fn cache_dir() -> Result<PathBuf, String> {
     )
 }
 
-/// The embedded runtime as one text to hash.
-fn embedded_text() -> String {
-    let mut text = String::new();
+/// The embedded runtime as one byte string to hash.
+fn embedded_bytes() -> Vec<u8> {
+    let mut bytes = Vec::new();
     for (path, contents) in embedded::RUNTIME_FILES {
-        text.push_str(path);
-        text.push('\n');
-        text.push_str(contents);
+        bytes.extend_from_slice(path.as_bytes());
+        bytes.push(b'\n');
+        bytes.extend_from_slice(contents);
     }
-    text
+    bytes
 }
 
 /// Writes the embedded runtime under the cache directory (once per content hash: an
 /// existing complete copy is reused) and returns its directory.
 fn extract_runtime() -> Result<PathBuf, String> {
-    let hash = super::content_hash(&embedded_text());
+    let hash = super::content_hash_bytes(&embedded_bytes());
     let dir = cache_dir()?.join(format!("runtime-{}-{hash:016x}", env!("CARGO_PKG_VERSION")));
     let complete = dir.join(".complete");
     if complete.is_file() {
@@ -285,15 +286,14 @@ mod tests {
         let dir = workspace_dir().join("runtime");
         assert!(embedded::RUNTIME_FILES.len() > 10);
         for (path, contents) in embedded::RUNTIME_FILES {
-            assert_eq!(
-                std::fs::read_to_string(dir.join(path)).unwrap(),
-                *contents,
-                "{path}"
+            assert_eq!(std::fs::read(dir.join(path)).unwrap(), *contents, "{path}");
+        }
+        for needed in ["Cargo.toml", "assets/DejaVuSans.ttf"] {
+            assert!(
+                embedded::RUNTIME_FILES.iter().any(|(p, _)| *p == needed),
+                "{needed}"
             );
         }
-        assert!(embedded::RUNTIME_FILES
-            .iter()
-            .any(|(p, _)| *p == "Cargo.toml"));
     }
 
     #[test]
