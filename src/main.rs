@@ -61,12 +61,12 @@ enum Command {
     Fmu(cmd::fmu::Args),
     /// Simulate a model and write CSV.
     #[command(
-        after_help = "Examples:\n  bgc simulate models/quarter_car.bg --t-end 5 -o run.csv\n  bgc simulate models/quarter_car.bg --columns body_velocity,tyre_force --plot run.svg -o run.csv\n  bgc simulate models/msd.bg --interpret --set k=400"
+        after_help = "Examples:\n  bgc simulate models/quarter_car.bg --t-end 5 -o run.csv\n  bgc simulate models/quarter_car.bg --columns body_velocity,tyre_force --plot run.svg -o run.csv\n  bgc simulate models/msd.bg --interpret --set k=400 --plot msd.png"
     )]
     Simulate(cmd::simulate::Args),
-    /// Draw columns of a CSV result against time as SVG.
+    /// Draw columns of a CSV result against time as SVG or PNG.
     #[command(
-        after_help = "Example:\n  bgc plot run.csv --columns body_velocity,tyre_force -o run.svg"
+        after_help = "Examples:\n  bgc plot run.csv --columns body_velocity,tyre_force -o run.svg\n  bgc plot run.csv -o run.png"
     )]
     Plot(cmd::plot::Args),
     /// Simulate a model and report bond activity, conditioning and partitions.

@@ -347,7 +347,12 @@ fn read_png(path: &Path) -> Image {
 
 impl Image {
     /// How many pixels in `x0..x1` × `y0..y1` satisfy `pick`.
-    fn count(&self, (x0, x1): (u32, u32), (y0, y1): (u32, u32), pick: impl Fn([u8; 3]) -> bool) -> usize {
+    fn count(
+        &self,
+        (x0, x1): (u32, u32),
+        (y0, y1): (u32, u32),
+        pick: impl Fn([u8; 3]) -> bool,
+    ) -> usize {
         (y0..y1)
             .flat_map(|y| (x0..x1).map(move |x| (x, y)))
             .filter(|&(x, y)| {
@@ -372,8 +377,17 @@ impl Image {
 
 /// The SVG's width and height in pixels.
 fn svg_size(elements: &[Element]) -> (u32, u32) {
-    let root = elements.iter().find(|e| e.tag == "svg").expect("an <svg> root");
-    let px = |a: &str| root.attr(a).unwrap().trim_end_matches("px").parse().unwrap();
+    let root = elements
+        .iter()
+        .find(|e| e.tag == "svg")
+        .expect("an <svg> root");
+    let px = |a: &str| {
+        root.attr(a)
+            .unwrap()
+            .trim_end_matches("px")
+            .parse()
+            .unwrap()
+    };
     (px("width"), px("height"))
 }
 
@@ -402,7 +416,11 @@ fn plot_png_is_the_svg_figure_as_pixels() {
     let elements = read_svg(&svg);
     let image = read_png(&png);
     assert_eq!((image.width, image.height), svg_size(&elements));
-    assert_eq!((image.width, image.height), (900, 120 + 2 * 320), "two panels");
+    assert_eq!(
+        (image.width, image.height),
+        (900, 120 + 2 * 320),
+        "two panels"
+    );
     // The series the SVG draws, by their stroke colours, are the ones the PNG draws.
     let strokes: Vec<String> = elements
         .iter()
@@ -411,7 +429,10 @@ fn plot_png_is_the_svg_figure_as_pixels() {
         .collect();
     assert_eq!(strokes, PALETTE[..3], "three series in the palette's order");
     for colour in &PALETTE[..3] {
-        assert!(image.of_colour(colour) > 300, "no {colour} curve in the PNG");
+        assert!(
+            image.of_colour(colour) > 300,
+            "no {colour} curve in the PNG"
+        );
     }
     for colour in &PALETTE[3..6] {
         assert_eq!(image.of_colour(colour), 0, "{colour} is no series");
@@ -421,11 +442,23 @@ fn plot_png_is_the_svg_figure_as_pixels() {
     assert!(image.dark((0, 900), (0, 30)) > 100, "no title");
     for panel in 0..2 {
         let top = 40 + panel * 360;
-        assert!(image.dark((12, 34), (top + 60, top + 260)) > 50, "no y name in panel {panel}");
-        assert!(image.dark((300, 600), (top + 330, top + 360)) > 50, "no time name in panel {panel}");
+        assert!(
+            image.dark((12, 34), (top + 60, top + 260)) > 50,
+            "no y name in panel {panel}"
+        );
+        assert!(
+            image.dark((300, 600), (top + 330, top + 360)) > 50,
+            "no time name in panel {panel}"
+        );
     }
-    let sizes = [std::fs::metadata(&svg).unwrap().len(), std::fs::metadata(&png).unwrap().len()];
-    eprintln!("result.svg {} bytes, result.png {} bytes", sizes[0], sizes[1]);
+    let sizes = [
+        std::fs::metadata(&svg).unwrap().len(),
+        std::fs::metadata(&png).unwrap().len(),
+    ];
+    eprintln!(
+        "result.svg {} bytes, result.png {} bytes",
+        sizes[0], sizes[1]
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -555,9 +588,18 @@ fn activity_plot_has_a_bar_per_top_bond_and_per_boundary_bond() {
     let image = read_png(&png);
     assert_eq!((image.width, image.height), svg_size(&elements));
     for colour in ["#0072B2", "#D55E00"] {
-        let of_colour: Vec<&&Element> = bars.iter().filter(|b| b.attr("fill") == Some(colour)).collect();
-        let area: f64 = of_colour.iter().map(|b| num(b, "width") * num(b, "height")).sum();
-        let outline: f64 = of_colour.iter().map(|b| 2.0 * (num(b, "width") + num(b, "height")) + 4.0).sum();
+        let of_colour: Vec<&&Element> = bars
+            .iter()
+            .filter(|b| b.attr("fill") == Some(colour))
+            .collect();
+        let area: f64 = of_colour
+            .iter()
+            .map(|b| num(b, "width") * num(b, "height"))
+            .sum();
+        let outline: f64 = of_colour
+            .iter()
+            .map(|b| 2.0 * (num(b, "width") + num(b, "height")) + 4.0)
+            .sum();
         let pixels = image.of_colour(colour) as f64;
         assert!(
             (pixels - area).abs() <= outline,

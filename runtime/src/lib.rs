@@ -19,7 +19,7 @@
 //! - [`doe`]: designs of experiments, response surfaces, validity-zone search.
 //! - [`suggest`]: "did you mean", for the compiler's and the simulator's messages.
 //! - [`fmi`]: the FMI 2.0 C API over any model, for `bgc fmu`'s shared libraries.
-//! - [`plot`]: SVG plots of outputs against time and of the activity report.
+//! - [`plot`]: SVG or PNG plots of outputs against time and of the activity report.
 //!
 //! Features: `solver` (default) brings [`solve`], [`equilibrium`] and the
 //! finite-element beam (`beam::fe`); `cli` (default, implies `solver`) brings [`cli`]

@@ -291,7 +291,8 @@ pub fn write_time_plot(
         series,
         groups: panels(series),
     };
-    render(path, format, &plot).map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
+    render(path, format, &plot)
+        .map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
 }
 
 /// Series against time, one panel per group of [`panels`].
@@ -325,59 +326,59 @@ impl Figure for TimePlot<'_> {
             (Some(a), Some(b)) if a.is_finite() && b.is_finite() && b > a => (*a, *b),
             _ => (t0, t1),
         };
-    let time_label = axis_label(&time.name, time.unit.as_deref());
-    for ((unit, members), area) in groups.iter().zip(&areas) {
-        let (lo, hi) = range(
-            members
-                .iter()
-                .flat_map(|&i| series[i].values.iter().copied()),
-        );
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(80)
-            .build_cartesian_2d(t0..t1, lo..hi)?;
-        let names: Vec<&str> = members.iter().map(|&i| series[i].name.as_str()).collect();
-        let joined = names.join(", ");
-        let y_name = if joined.chars().count() <= 40 {
-            joined
-        } else {
-            "value".to_string()
-        };
-        chart
-            .configure_mesh()
-            .light_line_style(RGBColor(235, 235, 235))
-            .x_desc(time_label.clone())
-            .y_desc(axis_label(&y_name, *unit))
-            .x_label_formatter(&|v| short(*v))
-            .y_label_formatter(&|v| short(*v))
-            .draw()?;
-        for &i in members {
-            let s = &series[i];
-            let c = colour(i);
-            let mut first = true;
-            for segment in segments(&time.values, &s.values) {
-                let drawn = chart.draw_series(std::iter::once(PathElement::new(
-                    segment,
-                    c.stroke_width(2),
-                )))?;
-                if first {
-                    drawn.label(safe_text(&s.name)).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                    });
-                    first = false;
+        let time_label = axis_label(&time.name, time.unit.as_deref());
+        for ((unit, members), area) in groups.iter().zip(&areas) {
+            let (lo, hi) = range(
+                members
+                    .iter()
+                    .flat_map(|&i| series[i].values.iter().copied()),
+            );
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(80)
+                .build_cartesian_2d(t0..t1, lo..hi)?;
+            let names: Vec<&str> = members.iter().map(|&i| series[i].name.as_str()).collect();
+            let joined = names.join(", ");
+            let y_name = if joined.chars().count() <= 40 {
+                joined
+            } else {
+                "value".to_string()
+            };
+            chart
+                .configure_mesh()
+                .light_line_style(RGBColor(235, 235, 235))
+                .x_desc(time_label.clone())
+                .y_desc(axis_label(&y_name, *unit))
+                .x_label_formatter(&|v| short(*v))
+                .y_label_formatter(&|v| short(*v))
+                .draw()?;
+            for &i in members {
+                let s = &series[i];
+                let c = colour(i);
+                let mut first = true;
+                for segment in segments(&time.values, &s.values) {
+                    let drawn = chart.draw_series(std::iter::once(PathElement::new(
+                        segment,
+                        c.stroke_width(2),
+                    )))?;
+                    if first {
+                        drawn.label(safe_text(&s.name)).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                        });
+                        first = false;
+                    }
                 }
             }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        Ok(())
     }
-    Ok(())
-}
 }
 
 /// How many bonds the activity plot shows, most active first.
@@ -393,7 +394,8 @@ pub fn write_activity_plot(path: &Path, report: &ActivityReport) -> Result<(), S
         model: &report.model,
         charts: activity_charts(report),
     };
-    render(path, format, &plot).map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
+    render(path, format, &plot)
+        .map_err(|e| format!("{}: cannot draw the plot: {e}", path.display()))
 }
 
 /// One bar chart: `(label, value)` bars.
@@ -742,7 +744,8 @@ mod tests {
         let rgb = bitmap(&plot).unwrap();
         let path = std::env::temp_dir().join(format!("bgc-plot-unit-{}.png", std::process::id()));
         write_png(&path, plot.size(), &rgb).unwrap();
-        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
         let mut reader = decoder.read_info().unwrap();
         let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
         let frame = reader.next_frame(&mut pixels).unwrap();
