@@ -422,20 +422,20 @@ fn plot_png_is_the_svg_figure_as_pixels() {
         "two panels"
     );
     // The series the SVG draws, by their stroke colours, are the ones the PNG draws.
+    // (A series' colour is its column's place, x, F, y; the panels draw x, y, then F.)
     let strokes: Vec<String> = elements
         .iter()
         .filter(|e| e.tag == "polyline" && points(e).len() > 10)
         .map(|e| e.attr("stroke").unwrap().to_uppercase())
         .collect();
-    assert_eq!(strokes, PALETTE[..3], "three series in the palette's order");
-    for colour in &PALETTE[..3] {
-        assert!(
-            image.of_colour(colour) > 300,
-            "no {colour} curve in the PNG"
-        );
-    }
-    for colour in &PALETTE[3..6] {
-        assert_eq!(image.of_colour(colour), 0, "{colour} is no series");
+    assert_eq!(strokes, [PALETTE[0], PALETTE[2], PALETTE[1]]);
+    for colour in &PALETTE[..6] {
+        let drawn = image.of_colour(colour);
+        if strokes.iter().any(|s| s == colour) {
+            assert!(drawn > 300, "no {colour} curve in the PNG");
+        } else {
+            assert_eq!(drawn, 0, "{colour} is no series of the SVG");
+        }
     }
     // Text: the title across the top, each panel's upright y-axis name in the strip
     // left of its tick numbers (nothing else is drawn there), its time axis's name.
