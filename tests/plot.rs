@@ -369,9 +369,10 @@ impl Image {
         self.count((0, self.width), (0, self.height), |p| p == rgb)
     }
 
-    /// Dark pixels (text, axes) in a rectangle.
+    /// Pixels of ink, darker than mid-grey (text, axes; small antialiased text is
+    /// mostly grey), in a rectangle.
     fn dark(&self, xs: (u32, u32), ys: (u32, u32)) -> usize {
-        self.count(xs, ys, |p| p.iter().map(|&c| c as u32).sum::<u32>() < 300)
+        self.count(xs, ys, |p| p.iter().map(|&c| c as u32).sum::<u32>() < 600)
     }
 }
 
@@ -443,7 +444,7 @@ fn plot_png_is_the_svg_figure_as_pixels() {
     for panel in 0..2 {
         let top = 40 + panel * 360;
         assert!(
-            image.dark((12, 34), (top + 60, top + 260)) > 50,
+            image.dark((4, 34), (top + 60, top + 260)) > 50,
             "no y name in panel {panel}"
         );
         assert!(
