@@ -66,10 +66,15 @@ fn a_copied_bgc_builds_simulators_from_its_embedded_runtime() {
     assert!(report.contains("v->spring"), "{report}");
 
     // The runtime it built against is the one written under the cache directory,
-    // with the workspace's sources, byte for byte.
+    // with the workspace's sources and the plots' font, byte for byte.
     let (crate_dir, runtime) = crate_linked_into(&target.join("bgc-models").join("crates"), &cache);
     let workspace_runtime = Path::new(env!("CARGO_MANIFEST_DIR")).join("runtime");
-    for file in ["Cargo.toml", "src/lib.rs", "src/cli.rs"] {
+    for file in [
+        "Cargo.toml",
+        "src/lib.rs",
+        "src/cli.rs",
+        "assets/DejaVuSans.ttf",
+    ] {
         assert_eq!(
             std::fs::read(runtime.join(file)).unwrap(),
             std::fs::read(workspace_runtime.join(file)).unwrap(),
