@@ -185,9 +185,9 @@ impl<'a> Gen<'a> {
             TokenStream::new()
         };
         let info = self.info_fn();
-        let prepare = self.prepare_fn();
-        let initial = self.initial_fn();
-        let energy = self.energy_fn();
+        let (prepare, prepare_parts) = self.prepare_fn();
+        let (initial, initial_parts) = self.initial_fn();
+        let (energy, energy_parts) = self.energy_fn();
         let (pattern_consts, pattern_fn) = self.pattern_items();
         let n = usize_lit(self.n_states());
         let nk = usize_lit(self.n_k());
@@ -220,6 +220,9 @@ impl<'a> Gen<'a> {
                 #pattern_consts
                 #eval
                 #solver
+                #prepare_parts
+                #initial_parts
+                #energy_parts
             }
 
             impl ::bgc_runtime::Model for #name {

@@ -1,5 +1,6 @@
 //! Code generation, the `ModelInfo` literal.
 
+use super::items::{PART_STEPS, SPLIT_ABOVE};
 use super::*;
 
 impl Gen<'_> {
@@ -85,6 +86,42 @@ impl Gen<'_> {
             bgc_runtime::InitialCondition::Given => quote!(Given),
             bgc_runtime::InitialCondition::Equilibrium => quote!(Equilibrium),
         };
+        let states: Vec<TokenStream> = states.collect();
+        let params: Vec<TokenStream> = params.collect();
+        let elements: Vec<TokenStream> = elements.collect();
+        let bonds: Vec<TokenStream> = bonds.collect();
+        let groups: Vec<TokenStream> = groups.collect();
+        let outputs: Vec<TokenStream> = outputs.map(|o| quote!(#o)).collect();
+        // A large model's lists are cut into constants of bounded length, so that no
+        // one item grows with the model; small models keep one literal per list.
+        let split = [
+            states.len(),
+            params.len(),
+            elements.len(),
+            bonds.len(),
+            groups.len(),
+            outputs.len(),
+        ]
+        .into_iter()
+        .any(|len| len > SPLIT_ABOVE);
+        let mut parts = TokenStream::new();
+        let mut list = |name: &str, ty: TokenStream, entries: Vec<TokenStream>| {
+            static_list(&mut parts, name, &ty, entries, split)
+        };
+        let (states_ty, states) = list("STATES", quote!((&str, StateKind, Option<usize>)), states);
+        let (params_ty, params) = list("PARAMETERS", quote!((&str, f64, Option<&str>)), params);
+        let (elements_ty, elements) = list("ELEMENTS", quote!(Element), elements);
+        let (bonds_ty, bonds) = list("BONDS", quote!((&str, usize, usize)), bonds);
+        let (groups_ty, groups) = list("GROUPS", quote!((&str, &[usize])), groups);
+        let (outputs_ty, outputs) = list("OUTPUTS", quote!(&str), outputs);
+        let (units_ty, state_units) = list("STATE_UNITS", quote!(Option<&str>), state_units);
+        let (_, output_units) = list("OUTPUT_UNITS", quote!(Option<&str>), output_units);
+        let (_, param_units) = list("PARAMETER_UNITS", quote!(Option<&str>), param_units);
+        let iter = if split {
+            quote!(.iter().flat_map(|part| part.iter()))
+        } else {
+            quote!(.iter())
+        };
         quote! {
             #[allow(clippy::all)]
             fn info(&self) -> &::bgc_runtime::ModelInfo {
@@ -93,24 +130,24 @@ impl Gen<'_> {
                     SignalSource, StateInfo, StateKind,
                 };
                 type Element = (&'static str, ElementKind, &'static [usize], &'static [SignalSource]);
-                static STATES: &[(&str, StateKind, Option<usize>)] = &[#(#states),*];
-                static PARAMETERS: &[(&str, f64, Option<&str>)] = &[#(#params),*];
-                static ELEMENTS: &[Element] = &[#(#elements),*];
-                static BONDS: &[(&str, usize, usize)] = &[#(#bonds),*];
-                static GROUPS: &[(&str, &[usize])] = &[#(#groups),*];
-                static OUTPUTS: &[&str] = &[#(#outputs),*];
-                static UNITS: [&[Option<&str>]; 3] =
-                    [&[#(#state_units),*], &[#(#output_units),*], &[#(#param_units),*]];
-                let units = |i: usize| UNITS[i].iter().map(|u| u.map(str::to_string)).collect();
+                #parts
+                static STATES: #states_ty = #states;
+                static PARAMETERS: #params_ty = #params;
+                static ELEMENTS: #elements_ty = #elements;
+                static BONDS: #bonds_ty = #bonds;
+                static GROUPS: #groups_ty = #groups;
+                static OUTPUTS: #outputs_ty = #outputs;
+                static UNITS: [#units_ty; 3] = [#state_units, #output_units, #param_units];
+                let units = |i: usize| UNITS[i] #iter .map(|u| u.map(str::to_string)).collect();
                 static INFO: ::std::sync::OnceLock<ModelInfo> = ::std::sync::OnceLock::new();
                 INFO.get_or_init(|| ModelInfo {
                     name: #name.to_string(),
                     states: STATES
-                        .iter()
+                        #iter
                         .map(|&(name, kind, element)| StateInfo { name: name.to_string(), kind, element })
                         .collect(),
                     parameters: PARAMETERS
-                        .iter()
+                        #iter
                         .map(|&(name, default, unit)| ParameterInfo {
                             name: name.to_string(),
                             default,
@@ -118,7 +155,7 @@ impl Gen<'_> {
                         })
                         .collect(),
                     elements: ELEMENTS
-                        .iter()
+                        #iter
                         .map(|&(name, kind, bonds, modulated_by)| ElementInfo {
                             name: name.to_string(),
                             kind,
@@ -127,17 +164,17 @@ impl Gen<'_> {
                         })
                         .collect(),
                     bonds: BONDS
-                        .iter()
+                        #iter
                         .map(|&(name, from, to)| BondInfo { name: name.to_string(), from, to })
                         .collect(),
                     groups: GROUPS
-                        .iter()
+                        #iter
                         .map(|&(name, elements)| GroupInfo {
                             name: name.to_string(),
                             elements: elements.to_vec(),
                         })
                         .collect(),
-                    outputs: OUTPUTS.iter().map(|o| o.to_string()).collect(),
+                    outputs: OUTPUTS #iter .map(|o| o.to_string()).collect(),
                     initial_condition: ::bgc_runtime::InitialCondition::#initial_condition,
                     units: ::bgc_runtime::QuantityUnits {
                         states: units(0),
@@ -148,6 +185,28 @@ impl Gen<'_> {
             }
         }
     }
+}
+
+/// The type and value of one metadata list: `&[T]` and its literal, or, `split`, `&[&[T]]`
+/// and the list of constants `NAME_PART_N` of at most [`PART_STEPS`] entries each, whose
+/// declarations go to `parts`.
+fn static_list(
+    parts: &mut TokenStream,
+    name: &str,
+    ty: &TokenStream,
+    entries: Vec<TokenStream>,
+    split: bool,
+) -> (TokenStream, TokenStream) {
+    if !split {
+        return (quote!(&[#ty]), quote!(&[#(#entries),*]));
+    }
+    let mut names = Vec::new();
+    for (n, chunk) in entries.chunks(PART_STEPS).enumerate() {
+        let id = format_ident!("{}_PART_{}", name, n);
+        parts.extend(quote!(const #id: &[#ty] = &[#(#chunk),*];));
+        names.push(id);
+    }
+    (quote!(&[&[#ty]]), quote!(&[#(#names),*]))
 }
 
 /// The variant name of an element kind in generated code: its `Debug` name, which

@@ -204,108 +204,239 @@ impl Gen<'_> {
         }
     }
 
-    pub(super) fn prepare_fn(&self) -> TokenStream {
+    /// `prepare`: the parameters in order (overrides first), then the constants. A
+    /// model with more than [`SPLIT_ABOVE`] of them gets it in parts of at most
+    /// [`PART_STEPS`] (`prepare_part_N`), in the same order, each reading what earlier
+    /// parts computed from `k` and writing its own values there. Returns the trait
+    /// method and the inherent parts.
+    pub(super) fn prepare_fn(&self) -> (TokenStream, TokenStream) {
         let mut names = Names::new();
         let (params, consts) = self.param_names(&mut names);
         let scope = self.f64_scope(params.clone(), consts.clone(), vec![]);
-        let mut body = TokenStream::new();
+        let np = self.s.params.len();
+        // One `let` per entry of `k`, with the leaves its value reads.
+        let mut entries: Vec<(TokenStream, HashSet<Leaf>)> = Vec::new();
         for (i, (p, def)) in params.iter().zip(&self.s.params).enumerate() {
-            let d = scope.expr(&fold(&def.default), &self.tables).ts;
+            let default = fold(&def.default);
+            let d = scope.expr(&default, &self.tables).ts;
             let i = usize_lit(i);
-            body.extend(quote! {
-                let #p = match overrides.get(#i) {
-                    Some(Some(v)) => *v,
-                    _ => #d,
-                };
-            });
+            entries.push((
+                quote! {
+                    let #p = match overrides.get(#i) {
+                        Some(Some(v)) => *v,
+                        _ => #d,
+                    };
+                },
+                leaves_of(&default),
+            ));
         }
         for (c, def) in consts.iter().zip(&self.s.constants) {
-            let e = scope.expr(&fold(&def.expr), &self.tables).ts;
-            body.extend(quote!(let #c = #e;));
+            let value = fold(&def.expr);
+            let e = scope.expr(&value, &self.tables).ts;
+            entries.push((quote!(let #c = #e;), leaves_of(&value)));
         }
-        let all = params.iter().chain(&consts);
-        quote! {
-            #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
-            fn prepare(&self, overrides: &[Option<f64>]) -> Vec<f64> {
-                use ::bgc_runtime::Scalar;
-                #body
-                vec![#(#all),*]
+        let all: Vec<&Ident> = params.iter().chain(&consts).collect();
+        if entries.len() <= SPLIT_ABOVE {
+            let body = entries.into_iter().map(|(ts, _)| ts);
+            let method = quote! {
+                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+                fn prepare(&self, overrides: &[Option<f64>]) -> Vec<f64> {
+                    use ::bgc_runtime::Scalar;
+                    #(#body)*
+                    vec![#(#all),*]
+                }
+            };
+            return (method, TokenStream::new());
+        }
+        let leaf_of = |i: usize| {
+            if i < np {
+                Leaf::Param(ParamId(i))
+            } else {
+                Leaf::Const(ConstId(i - np))
             }
+        };
+        let mut parts = TokenStream::new();
+        let mut calls = TokenStream::new();
+        for (n, start) in (0..entries.len()).step_by(PART_STEPS).enumerate() {
+            let range = start..(start + PART_STEPS).min(entries.len());
+            let own: HashSet<Leaf> = range.clone().map(leaf_of).collect();
+            let mut reads: HashSet<Leaf> = HashSet::new();
+            for (_, leaves) in &entries[range.clone()] {
+                reads.extend(leaves.iter().filter(|l| !own.contains(l)).copied());
+            }
+            let read_k = self.read_k(&params, &consts, &reads);
+            let body = entries[range.clone()].iter().map(|(ts, _)| ts);
+            let writes = range.map(|i| {
+                let id = all[i];
+                let i = usize_lit(i);
+                quote!(k[#i] = #id;)
+            });
+            let name = format_ident!("prepare_part_{}", n);
+            let doc = format!(" Parameters and constants, part {} of `prepare`.", n + 1);
+            parts.extend(quote! {
+                #[doc = #doc]
+                #[inline(never)]
+                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+                fn #name(overrides: &[Option<f64>], k: &mut [f64]) {
+                    use ::bgc_runtime::Scalar;
+                    #read_k
+                    #(#body)*
+                    #(#writes)*
+                }
+            });
+            calls.extend(quote!(Self::#name(overrides, &mut k);));
         }
+        let nk = usize_lit(self.n_k());
+        let method = quote! {
+            fn prepare(&self, overrides: &[Option<f64>]) -> Vec<f64> {
+                // Every entry is written by the part that computes it, before any later
+                // part reads it.
+                let mut k = vec![f64::NAN; #nk];
+                #calls
+                k
+            }
+        };
+        (method, parts)
     }
 
-    pub(super) fn initial_fn(&self) -> TokenStream {
+    /// `initial_state`: one value per state, from the parameters and constants; in
+    /// parts of at most [`PART_STEPS`] states (`initial_state_part_N`) above
+    /// [`SPLIT_ABOVE`] states. Returns the trait method and the inherent parts.
+    pub(super) fn initial_fn(&self) -> (TokenStream, TokenStream) {
         let mut names = Names::new();
         let (params, consts) = self.param_names(&mut names);
-        let mut used = HashSet::new();
         let inits: Vec<IrExpr> = self.s.states.iter().map(|s| fold(&s.initial)).collect();
-        for e in &inits {
-            e.for_each_leaf(&mut |l| {
-                used.insert(*l);
-            });
-        }
-        let read_k = self.read_k(&params, &consts, &used);
-        let scope = self.f64_scope(params, consts, vec![]);
-        let mut body = TokenStream::new();
-        for (i, e) in inits.iter().enumerate() {
-            let c = scope.expr(e, &self.tables).ts;
-            let i = usize_lit(i);
-            body.extend(quote!(x0[#i] = #c;));
-        }
-        quote! {
-            #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
-            fn initial_state(&self, k: &[f64], x0: &mut [f64]) {
-                use ::bgc_runtime::Scalar;
-                #read_k
-                #body
+        let scope = self.f64_scope(params.clone(), consts.clone(), vec![]);
+        let body_of = |range: std::ops::Range<usize>| {
+            let mut used = HashSet::new();
+            let mut body = TokenStream::new();
+            for i in range {
+                used.extend(leaves_of(&inits[i]));
+                let c = scope.expr(&inits[i], &self.tables).ts;
+                let i = usize_lit(i);
+                body.extend(quote!(x0[#i] = #c;));
             }
+            let read_k = self.read_k(&params, &consts, &used);
+            quote!(#read_k #body)
+        };
+        if inits.len() <= SPLIT_ABOVE {
+            let body = body_of(0..inits.len());
+            let method = quote! {
+                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+                fn initial_state(&self, k: &[f64], x0: &mut [f64]) {
+                    use ::bgc_runtime::Scalar;
+                    #body
+                }
+            };
+            return (method, TokenStream::new());
         }
+        let mut parts = TokenStream::new();
+        let mut calls = TokenStream::new();
+        for (n, start) in (0..inits.len()).step_by(PART_STEPS).enumerate() {
+            let body = body_of(start..(start + PART_STEPS).min(inits.len()));
+            let name = format_ident!("initial_state_part_{}", n);
+            let doc = format!(" Initial values, part {} of `initial_state`.", n + 1);
+            parts.extend(quote! {
+                #[doc = #doc]
+                #[inline(never)]
+                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+                fn #name(k: &[f64], x0: &mut [f64]) {
+                    use ::bgc_runtime::Scalar;
+                    #body
+                }
+            });
+            calls.extend(quote!(Self::#name(k, x0);));
+        }
+        let method = quote! {
+            fn initial_state(&self, k: &[f64], x0: &mut [f64]) {
+                #calls
+            }
+        };
+        (method, parts)
     }
 
-    pub(super) fn energy_fn(&self) -> TokenStream {
+    /// `stored_energy`: one closed-form energy per state (NaN where there is none); in
+    /// parts of at most [`PART_STEPS`] states (`stored_energy_part_N`) above
+    /// [`SPLIT_ABOVE`] states. Returns the trait method and the inherent parts.
+    pub(super) fn energy_fn(&self) -> (TokenStream, TokenStream) {
         let mut names = Names::new();
         let (params, consts) = self.param_names(&mut names);
         let states = self.state_names(&mut names);
-        let mut used = HashSet::new();
         let exprs: Vec<Option<IrExpr>> = self
             .s
             .states
             .iter()
             .map(|s| s.energy.as_ref().map(fold))
             .collect();
-        for e in exprs.iter().flatten() {
-            e.for_each_leaf(&mut |l| {
-                used.insert(*l);
-            });
-        }
-        let read_k = self.read_k(&params, &consts, &used);
-        let mut read_x = TokenStream::new();
-        for (i, s) in states.iter().enumerate() {
-            if let (Some(s), true) = (s, used.contains(&Leaf::State(StateId(i)))) {
+        let scope = self.f64_scope(params.clone(), consts.clone(), states.clone());
+        let body_of = |range: std::ops::Range<usize>| {
+            let mut used = HashSet::new();
+            let mut body = TokenStream::new();
+            for i in range {
+                let c = match &exprs[i] {
+                    Some(e) => {
+                        used.extend(leaves_of(e));
+                        scope.expr(e, &self.tables).ts
+                    }
+                    None => quote!(f64::NAN),
+                };
                 let i = usize_lit(i);
-                read_x.extend(quote!(let #s = x[#i];));
+                body.extend(quote!(energy[#i] = #c;));
             }
-        }
-        let scope = self.f64_scope(params, consts, states);
-        let mut body = TokenStream::new();
-        for (i, e) in exprs.iter().enumerate() {
-            let c = match e {
-                Some(e) => scope.expr(e, &self.tables).ts,
-                None => quote!(f64::NAN),
+            let read_k = self.read_k(&params, &consts, &used);
+            let mut read_x = TokenStream::new();
+            for (i, s) in states.iter().enumerate() {
+                if let (Some(s), true) = (s, used.contains(&Leaf::State(StateId(i)))) {
+                    let i = usize_lit(i);
+                    read_x.extend(quote!(let #s = x[#i];));
+                }
+            }
+            quote!(#read_k #read_x #body)
+        };
+        if exprs.len() <= SPLIT_ABOVE {
+            let body = body_of(0..exprs.len());
+            let method = quote! {
+                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+                fn stored_energy(&self, x: &[f64], k: &[f64], energy: &mut [f64]) {
+                    use ::bgc_runtime::Scalar;
+                    #body
+                }
             };
-            let i = usize_lit(i);
-            body.extend(quote!(energy[#i] = #c;));
+            return (method, TokenStream::new());
         }
-        quote! {
-            #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+        let mut parts = TokenStream::new();
+        let mut calls = TokenStream::new();
+        for (n, start) in (0..exprs.len()).step_by(PART_STEPS).enumerate() {
+            let body = body_of(start..(start + PART_STEPS).min(exprs.len()));
+            let name = format_ident!("stored_energy_part_{}", n);
+            let doc = format!(" Stored energies, part {} of `stored_energy`.", n + 1);
+            parts.extend(quote! {
+                #[doc = #doc]
+                #[inline(never)]
+                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+                fn #name(x: &[f64], k: &[f64], energy: &mut [f64]) {
+                    use ::bgc_runtime::Scalar;
+                    #body
+                }
+            });
+            calls.extend(quote!(Self::#name(x, k, energy);));
+        }
+        let method = quote! {
             fn stored_energy(&self, x: &[f64], k: &[f64], energy: &mut [f64]) {
-                use ::bgc_runtime::Scalar;
-                #read_k
-                #read_x
-                #body
+                #calls
             }
-        }
+        };
+        (method, parts)
     }
+}
+
+/// The parameters, constants, states and variables an expression reads.
+fn leaves_of(e: &IrExpr) -> HashSet<Leaf> {
+    let mut leaves = HashSet::new();
+    e.for_each_leaf(&mut |l| {
+        leaves.insert(*l);
+    });
+    leaves
 }
 
 /// The dense solve of algebraic loops: the interpreter's `solve_dense`, over
