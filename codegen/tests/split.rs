@@ -78,3 +78,76 @@ fn small_models_keep_one_eval() {
         assert!(code.contains("fn eval<"), "{model}");
     }
 }
+
+/// Entries of each `const NAME: &[T] = &[...]` declared in `info`'s body.
+fn info_list_lengths(code: &str) -> Vec<(String, usize)> {
+    let file: syn::File = syn::parse_str(code).unwrap();
+    let mut out = Vec::new();
+    for item in file.items {
+        let syn::Item::Impl(imp) = item else { continue };
+        for item in imp.items {
+            let syn::ImplItem::Fn(f) = item else { continue };
+            if f.sig.ident != "info" {
+                continue;
+            }
+            for stmt in &f.block.stmts {
+                if let syn::Stmt::Item(syn::Item::Const(c)) = stmt {
+                    if let syn::Expr::Reference(r) = &*c.expr {
+                        if let syn::Expr::Array(a) = &*r.expr {
+                            out.push((c.ident.to_string(), a.elems.len()));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The functions that only call their parts or name their lists' parts, one statement
+/// per part: they grow by one statement per 256 steps, states, parameters or entries.
+const DRIVERS: [&str; 5] = ["eval", "prepare", "initial_state", "stored_energy", "info"];
+
+#[test]
+fn every_straight_line_item_of_a_large_model_is_bounded() {
+    // 1,000 masses: 2,000 states (initial state, energies and metadata are split);
+    // 150 cells: 751 parameters and 150 constants (prepare is split).
+    let chain = generated("chain.bg", &[("n", 1000.0)]);
+    let cells_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("example/models/cells.bg");
+    let cells = bgc_codegen::generate(&bgc_codegen::compile_file(&cells_path, &[]).unwrap());
+    for (code, parts) in [
+        (
+            &chain,
+            &["initial_state_part_7", "stored_energy_part_7", "eval_part_0"][..],
+        ),
+        (&cells, &["prepare_part_3"][..]),
+    ] {
+        let functions = statements_per_function(code);
+        for part in parts {
+            assert!(
+                functions.iter().any(|(name, _)| name == part),
+                "no {part}"
+            );
+        }
+        for (name, len) in &functions {
+            // A part holds at most 256 steps, values or entries, with the reads of
+            // what it takes from earlier parts around them.
+            let bound = if DRIVERS.contains(&name.as_str()) {
+                128
+            } else {
+                4 * 256
+            };
+            assert!(*len <= bound, "{name} has {len} statements");
+        }
+    }
+    let lists = info_list_lengths(&chain);
+    assert!(
+        lists.iter().any(|(name, _)| name == "BONDS_PART_1"),
+        "{lists:?}"
+    );
+    assert!(lists.iter().all(|&(_, len)| len <= 256), "{lists:?}");
+    // A small model keeps its literal lists and single functions.
+    let truck = generated("truck.bg", &[]);
+    assert!(info_list_lengths(&truck).is_empty());
+    assert!(!truck.contains("_part_"));
+}

@@ -499,24 +499,17 @@ fn forward(
 /// simulator's. A misspelled parameter is a usage error (exit 2) before anything is
 /// built.
 pub fn run_compiled(
+    system: &bgc_lang::equations::ir::System,
     file: &Path,
-    consts: &[(String, f64)],
     subcommand: &str,
     set: &[String],
     options: Vec<std::ffi::OsString>,
 ) -> ExitCode {
-    let system = match front_end(file, consts) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(1);
-        }
-    };
     if let Err(e) = bgc_runtime::cli::parse_overrides(&system.info, set) {
         eprintln!("error: {e}");
         return ExitCode::from(2);
     }
-    let bin = match simulator_of(&system, file, None, false) {
+    let bin = match simulator_of(system, file, None, false) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("{e}");

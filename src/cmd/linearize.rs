@@ -46,7 +46,7 @@ pub fn run(args: Args) -> ExitCode {
         let set = lin.set.clone();
         return super::run_model(
             &args.file,
-            args.interpret,
+            super::Backend::from_flags(args.interpret, true),
             &args.consts,
             "linearize",
             &set,

@@ -23,14 +23,76 @@ use bgc_lang::interpret::Interpreter;
 use std::path::Path;
 use std::process::ExitCode;
 
+/// Which evaluator runs a model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The compiled simulator (built by rustc and cached).
+    Compiled,
+    /// The interpreter, in this process.
+    Interpreted,
+    /// The compiled simulator, unless the model is too large for rustc to build it
+    /// quickly ([`COMPILE_UP_TO`], or `$BGC_COMPILE_UP_TO`): then the interpreter, with a
+    /// note on stderr.
+    BySize,
+}
+
+impl Backend {
+    /// The backend of the run commands' flags: `--interpret`, `--compile`, or neither.
+    pub fn from_flags(interpret: bool, compile: bool) -> Backend {
+        match (interpret, compile) {
+            (true, _) => Backend::Interpreted,
+            (false, true) => Backend::Compiled,
+            (false, false) => Backend::BySize,
+        }
+    }
+}
+
+/// The largest model, in generated statements ([`generated_statements`]), whose
+/// simulator `bgc simulate` and `bgc activity` compile without being asked to. rustc's
+/// time grows with the statements, not with the elements (an element may give one
+/// statement or twenty): about 1.5 ms of CPU per statement once the runtime is built
+/// (BENCHMARKS.md, "Large models"), so a model at this size compiles in about 30 s,
+/// while the interpreter starts at once and runs a banded model of 20,000 states in
+/// 15 s.
+pub const COMPILE_UP_TO: usize = 20_000;
+
+/// [`COMPILE_UP_TO`], or the number in `$BGC_COMPILE_UP_TO`.
+fn compile_up_to() -> Result<usize, String> {
+    match std::env::var("BGC_COMPILE_UP_TO") {
+        Ok(v) if !v.trim().is_empty() => v.trim().parse().map_err(|_| {
+            format!(
+                "BGC_COMPILE_UP_TO is `{}`: set it to a number of equations (the default is \
+                 {COMPILE_UP_TO}), or unset it",
+                bgc_runtime::text::escape_controls(&v)
+            )
+        }),
+        _ => Ok(COMPILE_UP_TO),
+    }
+}
+
+/// The statements of a model's generated `eval`: one per causal assignment (state and
+/// output steps), and one per matrix entry and right-hand side of each algebraic loop.
+pub fn generated_statements(system: &bgc_lang::equations::ir::System) -> usize {
+    use bgc_lang::equations::ir::Step;
+    system
+        .steps
+        .iter()
+        .chain(&system.output_steps)
+        .map(|step| match step {
+            Step::Assign { .. } => 1,
+            Step::Linear { unknowns, .. } => unknowns.len() * (unknowns.len() + 1),
+        })
+        .sum()
+}
+
 /// Runs `subcommand` of a model's simulator: the compiled one (built and cached by
 /// [`build::run_compiled`], after the `--set` names in `set` are checked against the
-/// model; `options` are the parsed options printed back as words), or with `interpret` the
-/// interpreter in-process through `run_interpreted`. `bgc simulate` and `bgc activity`
-/// differ only in the subcommand and the runtime function.
+/// model; `options` are the parsed options printed back as words), or the interpreter
+/// in-process through `run_interpreted`, as `backend` says. `bgc simulate` and `bgc
+/// activity` differ only in the subcommand and the runtime function.
 pub fn run_model(
     file: &Path,
-    interpret: bool,
+    backend: Backend,
     consts: &[String],
     subcommand: &str,
     set: &[String],
@@ -44,18 +106,41 @@ pub fn run_model(
             return ExitCode::from(2);
         }
     };
-    if !interpret {
-        return build::run_compiled(file, &consts, subcommand, set, options);
-    }
-    match bgc_lang::driver::compile_file_with_warnings(file, &consts) {
-        Ok((system, warnings)) => {
-            eprint!("{warnings}");
-            run_interpreted(&Interpreter::new(system))
-        }
+    let system = match build::front_end(file, &consts) {
+        Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");
-            ExitCode::from(1)
+            return ExitCode::from(1);
         }
+    };
+    let interpret = match backend {
+        Backend::Compiled => false,
+        Backend::Interpreted => true,
+        Backend::BySize => {
+            let limit = match compile_up_to() {
+                Ok(limit) => limit,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let statements = generated_statements(&system);
+            let large = statements > limit;
+            if large {
+                eprintln!(
+                    "note: `{}` has {statements} equations, more than the {limit} that bgc \
+                     compiles without being asked (rustc would take minutes): running it with \
+                     the interpreter; pass --compile to build its simulator",
+                    system.info.name
+                );
+            }
+            large
+        }
+    };
+    if interpret {
+        run_interpreted(&Interpreter::new(system))
+    } else {
+        build::run_compiled(&system, file, subcommand, set, options)
     }
 }
 

@@ -1,11 +1,12 @@
-//! `bgc simulate FILE [--interpret] [--const N=V] [simulate options]`: runs a model and
+//! `bgc simulate FILE [--interpret | --compile] [--const N=V] [simulate options]`: runs a model and
 //! writes CSV.
 //!
 //! By default the model's compiled simulator runs (built on first use and cached by a
 //! hash of its generated code, see [`super::build`]) with the options as bgc parsed
 //! them (the `--set` names checked against the model before anything is built);
-//! `--interpret` evaluates the equations in-process with the interpreter.
-//! Both take the runtime's [`bgc_runtime::cli::SimulateArgs`], so they accept the same
+//! `--interpret` evaluates the equations in-process with the interpreter, which is also
+//! the default above [`super::COMPILE_UP_TO`] equations (`--compile` builds the simulator
+//! all the same). Both take the runtime's [`bgc_runtime::cli::SimulateArgs`], so they accept the same
 //! options and write the same CSV.
 
 use std::path::PathBuf;
@@ -15,9 +16,14 @@ use std::process::ExitCode;
 pub struct Args {
     /// The `.bg` model file.
     pub file: PathBuf,
-    /// Evaluate the equations with the interpreter instead of compiling a simulator.
+    /// Evaluate the equations with the interpreter instead of compiling a simulator
+    /// (the default for a model of more than 20,000 equations).
     #[arg(long)]
     pub interpret: bool,
+    /// Compile the model's simulator even when it is large enough that bgc would
+    /// interpret it (more than 20,000 equations: rustc takes minutes).
+    #[arg(long, conflicts_with = "interpret")]
+    pub compile: bool,
     /// Override a compile-time `const`, e.g. `--const n_flex=0` (repeatable).
     #[arg(long = "const", value_name = "NAME=VALUE")]
     pub consts: Vec<String>,
@@ -30,7 +36,7 @@ pub struct Args {
 pub fn run(args: Args) -> ExitCode {
     super::run_model(
         &args.file,
-        args.interpret,
+        super::Backend::from_flags(args.interpret, args.compile),
         &args.consts,
         "simulate",
         &args.sim.set,

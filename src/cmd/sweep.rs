@@ -79,7 +79,7 @@ pub fn run(args: Args) -> ExitCode {
         sweep.recorded_command = Some(recorded);
         return super::run_model(
             &file,
-            true,
+            super::Backend::Interpreted,
             &args.consts,
             "sweep",
             &[],

@@ -9,8 +9,14 @@ use std::process::{Command, Output};
 
 /// `bgc ARGS`, run from the workspace root (so that `models/...` paths resolve).
 pub fn bgc(args: &[&str]) -> Output {
+    bgc_env(args, &[])
+}
+
+/// `bgc ARGS` with the environment variables `vars` set.
+pub fn bgc_env(args: &[&str], vars: &[(&str, &str)]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bgc"))
         .args(args)
+        .envs(vars.iter().copied())
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("the bgc binary runs")
