@@ -33,14 +33,23 @@ fn a_large_model_is_interpreted_with_a_note() {
         "--interpret",
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert!(!text(&out.stderr).contains("note:"), "{}", text(&out.stderr));
+    assert!(
+        !text(&out.stderr).contains("note:"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
 fn a_small_model_compiles_unless_the_limit_says_otherwise_and_the_flag_overrides_it() {
     let run = ["simulate", "models/msd.bg", "--t-end", "0.5"];
     let compiled = bgc(&run);
-    assert_eq!(compiled.status.code(), Some(0), "{}", text(&compiled.stderr));
+    assert_eq!(
+        compiled.status.code(),
+        Some(0),
+        "{}",
+        text(&compiled.stderr)
+    );
     assert!(!text(&compiled.stderr).contains("note:"));
     // The mass-spring-damper has more than 5 equations: above a limit of 5 it is
     // interpreted, and gives the compiled simulator's numbers.
@@ -67,7 +76,11 @@ fn a_small_model_compiles_unless_the_limit_says_otherwise_and_the_flag_overrides
     forced.push("--compile");
     let out = bgc_env(&forced, &[("BGC_COMPILE_UP_TO", "5")]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert!(!text(&out.stderr).contains("note:"), "{}", text(&out.stderr));
+    assert!(
+        !text(&out.stderr).contains("note:"),
+        "{}",
+        text(&out.stderr)
+    );
     assert_eq!(out.stdout, compiled.stdout);
 }
 

@@ -118,16 +118,17 @@ fn every_straight_line_item_of_a_large_model_is_bounded() {
     for (code, parts) in [
         (
             &chain,
-            &["initial_state_part_7", "stored_energy_part_7", "eval_part_0"][..],
+            &[
+                "initial_state_part_7",
+                "stored_energy_part_7",
+                "eval_part_0",
+            ][..],
         ),
         (&cells, &["prepare_part_3"][..]),
     ] {
         let functions = statements_per_function(code);
         for part in parts {
-            assert!(
-                functions.iter().any(|(name, _)| name == part),
-                "no {part}"
-            );
+            assert!(functions.iter().any(|(name, _)| name == part), "no {part}");
         }
         for (name, len) in &functions {
             // A part holds at most 256 steps, values or entries, with the reads of
