@@ -128,9 +128,9 @@ pub fn run_model(
             let large = statements > limit;
             if large {
                 eprintln!(
-                    "note: `{}` has {statements} equations, more than the {limit} that bgc \
-                     compiles without being asked (rustc would take minutes): running it with \
-                     the interpreter; pass --compile to build its simulator",
+                    "note: `{}` has {statements} equations, more than the {limit} up to which \
+                     bgc compiles a simulator unasked (BGC_COMPILE_UP_TO): running it with the \
+                     interpreter; pass --compile to build its simulator",
                     system.info.name
                 );
             }
