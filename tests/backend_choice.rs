@@ -21,7 +21,11 @@ fn a_large_model_is_interpreted_with_a_note() {
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(err.contains("`chain` has 2") && err.contains(NOTE), "{err}");
-    assert!(text(&out.stdout).starts_with("time,"), "{}", text(&out.stdout));
+    assert!(
+        text(&out.stdout).starts_with("time,"),
+        "{}",
+        text(&out.stdout)
+    );
     // Asked for the interpreter, no note.
     let out = bgc(&[
         "activity",

@@ -310,9 +310,9 @@ impl Gen<'_> {
         let body_of = |range: std::ops::Range<usize>| {
             let mut used = HashSet::new();
             let mut body = TokenStream::new();
-            for i in range {
-                used.extend(leaves_of(&inits[i]));
-                let c = scope.expr(&inits[i], &self.tables).ts;
+            for (i, init) in inits.iter().enumerate().take(range.end).skip(range.start) {
+                used.extend(leaves_of(init));
+                let c = scope.expr(init, &self.tables).ts;
                 let i = usize_lit(i);
                 body.extend(quote!(x0[#i] = #c;));
             }
@@ -372,8 +372,8 @@ impl Gen<'_> {
         let body_of = |range: std::ops::Range<usize>| {
             let mut used = HashSet::new();
             let mut body = TokenStream::new();
-            for i in range {
-                let c = match &exprs[i] {
+            for (i, energy) in exprs.iter().enumerate().take(range.end).skip(range.start) {
+                let c = match energy {
                     Some(e) => {
                         used.extend(leaves_of(e));
                         scope.expr(e, &self.tables).ts
