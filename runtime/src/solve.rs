@@ -883,8 +883,9 @@ struct Quadrature<B: Backend> {
     dx: Vec<f64>,
     effort: Vec<f64>,
     flow: Vec<f64>,
-    /// Each bond's power at the nodes of the step.
-    power: Vec<[f64; 3]>,
+    /// Each bond's power at each node of the step (one vector per node, so that the
+    /// loop over the bonds reads them in order).
+    power: [Vec<f64>; 3],
     /// Instrumented evaluations made.
     evals: usize,
 }
@@ -904,7 +905,7 @@ impl<B: Backend> Quadrature<B> {
             x,
             effort: vec![0.0; nb],
             flow: vec![0.0; nb],
-            power: vec![[0.0; 3]; nb],
+            power: [vec![0.0; nb], vec![0.0; nb], vec![0.0; nb]],
             evals: 0,
         }
     }
@@ -940,14 +941,16 @@ impl<B: Backend> Quadrature<B> {
                 &mut self.flow,
             );
             self.evals += 1;
-            for b in 0..nb {
-                self.power[b][i] = self.effort[b] * self.flow[b];
+            for ((p, e), f) in self.power[i].iter_mut().zip(&self.effort).zip(&self.flow) {
+                *p = e * f;
             }
         }
-        for (b, p) in self.power.iter().enumerate() {
-            let (signed_step, abs_step) = gauss_3_integrals(p);
-            signed[b] += half * signed_step;
-            abs[b] += half * abs_step;
+        let [p0, p1, p2] = &self.power;
+        let nodes = p0.iter().zip(p1).zip(p2);
+        for (((p0, p1), p2), (signed, abs)) in nodes.zip(signed.iter_mut().zip(abs)) {
+            let (signed_step, abs_step) = gauss_3_integrals(&[*p0, *p1, *p2]);
+            *signed += half * signed_step;
+            *abs += half * abs_step;
         }
         Ok(())
     }
@@ -958,9 +961,12 @@ impl<B: Backend> Quadrature<B> {
 /// of degree 5). The second is the same where `q` keeps its sign; where the power
 /// changes sign inside the step, `|p|` has a kink that no quadrature rule
 /// integrates to its order, so `|q|` is integrated exactly, piece by piece between
-/// its roots: the error at a sign change is then that of the quadratic, not of the
-/// rule across the kink.
-#[inline]
+/// its roots ([`abs_integral_across_roots`]): the error at a sign change is then that
+/// of the quadratic, not of the rule across the kink.
+///
+/// Called for every bond on every step, so the common case (the power keeps its sign
+/// over the step) is decided with comparisons and products only, without a division.
+#[inline(always)]
 fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
     let s = GAUSS_3[2].0;
     let (w_outer, w_centre) = (GAUSS_3[0].1, GAUSS_3[1].1);
@@ -971,22 +977,30 @@ fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
         (p[2] - p[0]) / (2.0 * s),
         (p[0] + p[2] - 2.0 * p[1]) / (2.0 * s * s),
     );
-    // The common case, checked cheaply: the ends and the nodes agree in sign and the
-    // vertex, when inside, does not cross zero.
+    // The common case: the ends and the nodes agree in sign and the vertex, when
+    // inside, does not cross zero. With all five values of one sign, q can only cross
+    // zero at a vertex that bulges towards it (a > 0 above zero, a < 0 below) inside
+    // the step (|vertex| = |b| / 2|a| < 1) and beyond zero (q(vertex) = c - b^2 / 4a of
+    // the other sign, i.e. b^2 > 4 a c for either sign of a).
     let (left, right) = (a - b + c, a + b + c);
-    let lo = left.min(right).min(p[0]).min(p[1]).min(p[2]);
-    let hi = left.max(right).max(p[0]).max(p[1]).max(p[2]);
-    if lo >= 0.0 || hi <= 0.0 {
-        let vertex = -b / (2.0 * a);
-        let dips = (lo >= 0.0 && a > 0.0) || (hi <= 0.0 && a < 0.0);
-        let crosses = dips && vertex.abs() < 1.0 && {
-            let q = (a * vertex + b) * vertex + c;
-            (lo >= 0.0 && q < 0.0) || (hi <= 0.0 && q > 0.0)
-        };
-        if !crosses {
-            return (signed, signed.abs());
-        }
+    // (`&` and `|`, not `&&` and `||`: no branch to mispredict until the verdict.)
+    let above = (p[0] >= 0.0) & (p[1] >= 0.0) & (p[2] >= 0.0) & (left >= 0.0) & (right >= 0.0);
+    let below = (p[0] <= 0.0) & (p[1] <= 0.0) & (p[2] <= 0.0) & (left <= 0.0) & (right <= 0.0);
+    let dips = (above & (a > 0.0)) | (below & (a < 0.0));
+    let crosses = dips & (b.abs() < 2.0 * a.abs()) & (b * b > 4.0 * a * c);
+    if (above | below) & !crosses {
+        (signed, signed.abs())
+    } else {
+        (signed, abs_integral_across_roots(a, b, c, signed))
     }
+}
+
+/// `integral |q|` over `[-1, 1]` of `q(x) = a x^2 + b x + c`, exactly, piece by piece
+/// between its roots inside the interval (`|signed|`, the Gauss sum, when it has
+/// none): the rare case of [`gauss_3_integrals`], kept out of its way.
+#[cold]
+#[inline(never)]
+fn abs_integral_across_roots(a: f64, b: f64, c: f64, signed: f64) -> f64 {
     // The roots of q inside (-1, 1), in order.
     let mut roots = [0.0f64; 2];
     let mut n = 0;
@@ -1012,7 +1026,7 @@ fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
         }
     }
     if n == 0 {
-        return (signed, signed.abs());
+        return signed.abs();
     }
     let antiderivative = |x: f64| ((a / 3.0 * x + b / 2.0) * x + c) * x;
     let mut total = 0.0;
@@ -1021,7 +1035,7 @@ fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
         total += (antiderivative(r) - antiderivative(lo)).abs();
         lo = r;
     }
-    (signed, total)
+    total
 }
 
 fn drive<'s, B: Backend, E, S>(run: &mut Run, eqn: &ModelEqn<B>, mut solver: S) -> (usize, usize)
@@ -1195,6 +1209,37 @@ mod tests {
     fn at_nodes(p: impl Fn(f64) -> f64) -> [f64; 3] {
         let s = (0.6f64).sqrt();
         [p(-s), p(0.0), p(s)]
+    }
+
+    #[test]
+    fn the_activity_of_a_step_agrees_with_a_fine_midpoint_sum_of_the_quadratic() {
+        // Node values of every sign pattern and curvature (a small deterministic
+        // generator): the fast sign test must never take a crossing for none.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let s = (0.6f64).sqrt();
+        for _ in 0..2000 {
+            let p = [next(), next() + 0.5 * next(), next()];
+            let (c, b, a) = (
+                p[1],
+                (p[2] - p[0]) / (2.0 * s),
+                (p[0] + p[2] - 2.0 * p[1]) / (1.2),
+            );
+            let cells = 20_000;
+            let fine: f64 = (0..cells)
+                .map(|i| {
+                    let x = -1.0 + (i as f64 + 0.5) * 2.0 / cells as f64;
+                    ((a * x + b) * x + c).abs() * 2.0 / cells as f64
+                })
+                .sum();
+            let (_, abs) = super::gauss_3_integrals(&p);
+            assert!((abs - fine).abs() < 1e-6, "{p:?}: {abs} against {fine}");
+        }
     }
 
     #[test]
