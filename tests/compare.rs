@@ -136,7 +136,8 @@ fn csv_writes_both_trajectories_on_one_grid() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains("RS"), "{}", text(&out.stdout));
     let mut reader = csv::Reader::from_path(&csv).unwrap();
-    assert_eq!(reader.headers().unwrap(), vec!["time", "A:y", "B:y"]);
+    // Headers as `simulate` writes them: each side's checked unit.
+    assert_eq!(reader.headers().unwrap(), vec!["time [s]", "A:y [m]", "B:y [m]"]);
     let rows: Vec<Vec<f64>> = reader
         .records()
         .map(|r| r.unwrap().iter().map(|v| v.parse().unwrap()).collect())

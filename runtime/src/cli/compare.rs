@@ -11,7 +11,9 @@
 //! - `--json` prints one object per output with `output`, `rs`, `rs_normalised`,
 //!   `max_abs_diff`, `t_max_diff` (and `integral_abs_a`, `integral_diff`).
 //! - `--csv FILE` writes `time`, then `A:y`, `B:y` for every compared output, on the
-//!   run's output grid.
+//!   run's output grid; each header carries its checked unit where the compiler knew it
+//!   (`time [s]`, `A:v_x [m/s]`), and the numbers are in the shortest form that reads
+//!   back exactly.
 
 use std::ffi::OsString;
 use std::io::Write;
@@ -186,7 +188,9 @@ pub fn compare_and_report(
         }
     };
     if let Some(path) = &args.csv {
-        if let Err(e) = super::write_file_atomically(path, |w| write_csv(w, &cmp)) {
+        if let Err(e) = super::write_file_atomically(path, |w| {
+            write_csv(w, a.info(), b.info(), outputs, &cmp)
+        }) {
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
@@ -257,19 +261,33 @@ fn write_table(
     Ok(())
 }
 
-fn write_csv(w: &mut dyn Write, cmp: &Comparison) -> std::io::Result<()> {
+/// The CSV of `--csv`: headers as `simulate` writes them (`time [s]`, `A:y [m/s]`: each
+/// side's checked unit where its compiler knew it), numbers in the shortest form that
+/// reads back exactly.
+fn write_csv(
+    w: &mut dyn Write,
+    a: &ModelInfo,
+    b: &ModelInfo,
+    outputs: &[(String, usize, usize)],
+    cmp: &Comparison,
+) -> std::io::Result<()> {
     let mut csv = csv::Writer::from_writer(w);
     let m = cmp.outputs.len();
-    let header = std::iter::once("time".to_string()).chain(
-        cmp.outputs
-            .iter()
-            .flat_map(|o| [format!("A:{}", o.output), format!("B:{}", o.output)]),
+    let checked = !a.units.is_empty() && !b.units.is_empty();
+    let time_unit = checked.then(|| Some("s".to_string()));
+    let header = std::iter::once(crate::QuantityUnits::label("time", time_unit.as_ref())).chain(
+        outputs.iter().flat_map(|(name, ia, ib)| {
+            [
+                crate::QuantityUnits::label(&format!("A:{name}"), a.units.outputs.get(*ia)),
+                crate::QuantityUnits::label(&format!("B:{name}"), b.units.outputs.get(*ib)),
+            ]
+        }),
     );
     csv.write_record(header).map_err(super::csv_io_error)?;
     let s = &cmp.simulation;
     for (t, y) in s.times.iter().zip(&s.outputs) {
         let row = std::iter::once(*t).chain((0..m).flat_map(|j| [y[j], y[m + j]]));
-        csv.write_record(row.map(|v| v.to_string()))
+        csv.write_record(row.map(super::shortest_number))
             .map_err(super::csv_io_error)?;
     }
     csv.flush()
