@@ -137,7 +137,10 @@ fn csv_writes_both_trajectories_on_one_grid() {
     assert!(text(&out.stdout).contains("RS"), "{}", text(&out.stdout));
     let mut reader = csv::Reader::from_path(&csv).unwrap();
     // Headers as `simulate` writes them: each side's checked unit.
-    assert_eq!(reader.headers().unwrap(), vec!["time [s]", "A:y [m]", "B:y [m]"]);
+    assert_eq!(
+        reader.headers().unwrap(),
+        vec!["time [s]", "A:y [m]", "B:y [m]"]
+    );
     let rows: Vec<Vec<f64>> = reader
         .records()
         .map(|r| r.unwrap().iter().map(|v| v.parse().unwrap()).collect())

@@ -188,9 +188,9 @@ pub fn compare_and_report(
         }
     };
     if let Some(path) = &args.csv {
-        if let Err(e) = super::write_file_atomically(path, |w| {
-            write_csv(w, a.info(), b.info(), outputs, &cmp)
-        }) {
+        if let Err(e) =
+            super::write_file_atomically(path, |w| write_csv(w, a.info(), b.info(), outputs, &cmp))
+        {
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
