@@ -22,7 +22,7 @@ fn a_large_model_is_interpreted_with_a_note() {
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(err.contains("`chain` has 2") && err.contains(NOTE), "{err}");
     assert!(
-        text(&out.stdout).starts_with("time,"),
+        text(&out.stdout).starts_with("time [s],"),
         "{}",
         text(&out.stdout)
     );

@@ -130,10 +130,16 @@ fn every_straight_line_item_of_a_large_model_is_bounded() {
         for part in parts {
             assert!(functions.iter().any(|(name, _)| name == part), "no {part}");
         }
+        let split = |name: &str| {
+            let first = format!("{name}_part_0");
+            name == "info" || functions.iter().any(|(f, _)| *f == first)
+        };
         for (name, len) in &functions {
             // A part holds at most 256 steps, values or entries, with the reads of
-            // what it takes from earlier parts around them.
-            let bound = if DRIVERS.contains(&name.as_str()) {
+            // what it takes from earlier parts around them. A driver only calls its
+            // parts; an item that was not split (cells has 150 states, so one
+            // `initial_state` reading the parameters it needs) is bounded as a part is.
+            let bound = if DRIVERS.contains(&name.as_str()) && split(name) {
                 128
             } else {
                 4 * 256
