@@ -597,20 +597,7 @@ fn fmu_states_set_back_and_serialized_repeat_the_run() {
         let json = out.lines().last().unwrap_or_default();
         let result: serde_json::Value =
             serde_json::from_str(json).unwrap_or_else(|e| panic!("{what}: {e}: {out}"));
-        let rows = |key: &str| -> Vec<Vec<f64>> {
-            result[key]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|r| {
-                    r.as_array()
-                        .unwrap()
-                        .iter()
-                        .map(|v| v.as_f64().unwrap())
-                        .collect()
-                })
-                .collect()
-        };
+        let rows = |key: &str| matrix(&result[key]);
         let a = rows("a");
         assert_eq!(a.len(), expected_rows, "{what}");
         // The run moves on, so setting the state back is seen; the changed parameter

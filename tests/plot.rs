@@ -7,9 +7,9 @@
 
 mod common;
 use common::{bgc, text, usage_error};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-fn temp_dir(name: &str) -> std::path::PathBuf {
+fn temp_dir(name: &str) -> PathBuf {
     common::temp_dir("plot", name)
 }
 
@@ -223,9 +223,9 @@ fn simulate_plot_draws_the_chosen_columns_against_time_with_a_legend() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn plot_draws_a_csv_with_stacked_panels_for_different_units() {
-    let dir = temp_dir("csv");
+/// `DIR/result.csv`: `x [m]`, `F [N]` and `y [m]` over 5 s, two units and magnitudes
+/// a thousand apart.
+fn three_series_csv(dir: &Path) -> PathBuf {
     let csv = dir.join("result.csv");
     let mut body = String::from("time [s],x [m],F [N],y [m]\n");
     for i in 0..50 {
@@ -233,6 +233,13 @@ fn plot_draws_a_csv_with_stacked_panels_for_different_units() {
         body.push_str(&format!("{t},{},{},{}\n", t.sin(), 1000.0 * t.cos(), t * t));
     }
     std::fs::write(&csv, body).unwrap();
+    csv
+}
+
+#[test]
+fn plot_draws_a_csv_with_stacked_panels_for_different_units() {
+    let dir = temp_dir("csv");
+    let csv = three_series_csv(&dir);
     let svg = dir.join("result.svg");
     let out = bgc(&[
         "plot",
@@ -401,13 +408,7 @@ const PALETTE: [&str; 7] = [
 #[test]
 fn plot_png_is_the_svg_figure_as_pixels() {
     let dir = temp_dir("png");
-    let csv = dir.join("result.csv");
-    let mut body = String::from("time [s],x [m],F [N],y [m]\n");
-    for i in 0..50 {
-        let t = i as f64 * 0.1;
-        body.push_str(&format!("{t},{},{},{}\n", t.sin(), 1000.0 * t.cos(), t * t));
-    }
-    std::fs::write(&csv, body).unwrap();
+    let csv = three_series_csv(&dir);
     let draw = |file: &str| {
         let path = dir.join(file);
         let out = bgc(&["plot", csv.to_str().unwrap(), "-o", path.to_str().unwrap()]);
