@@ -225,7 +225,11 @@ impl Table {
 fn fmpy_run(fmu: &Path, kind: &str, t_end: &str, dt: &str, set: &[&str]) -> Table {
     let python = python().unwrap();
     let name = fmu.file_stem().unwrap().to_string_lossy();
-    let out = scratch().join(format!("{name}-{kind}-{}.csv", set.join("_")));
+    // One file per call: tests that run the same FMU with the same settings run in
+    // parallel threads, and must not read each other's half-written results.
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let run = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let out = scratch().join(format!("{name}-{kind}-{run}.csv"));
     let mut args = vec![
         "simulate",
         fmu.to_str().unwrap(),
