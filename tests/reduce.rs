@@ -429,7 +429,8 @@ fn a_region_refuses_other_models_unknown_columns_and_empty_regions() {
     let dir_s = dir.to_str().unwrap();
     let out = tmp("refused.bg");
     let out_s = out.to_str().unwrap();
-    let run = |file: &Path, extra: &[&str]| {
+    // `reduce FILE -o OUT --over DIR EXTRA...` must be a usage error naming `expected`.
+    let refused = |file: &Path, extra: &[&str], expected: &[&str]| {
         let mut args = vec![
             "reduce",
             file.to_str().unwrap(),
@@ -439,44 +440,29 @@ fn a_region_refuses_other_models_unknown_columns_and_empty_regions() {
             dir_s,
         ];
         args.extend_from_slice(extra);
-        let o = bgc(&args);
-        (
-            o.status.code(),
-            String::from_utf8_lossy(&o.stderr).into_owned(),
-        )
+        common::usage_error(&args, expected);
     };
-
     let other = root().join("tests/reduce/small_damper.bg");
-    let (code, err) = run(&other, &[]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("is a sweep of another model"), "{err}");
-
-    let (code, err) = run(&input, &["--where", "kc_ < 1"]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("no column `kc_`") && err.contains("did you mean `kc`?"),
-        "{err}"
+    refused(&other, &[], &["is a sweep of another model"]);
+    refused(
+        &input,
+        &["--where", "kc_ < 1"],
+        &["no column `kc_`", "did you mean `kc`?"],
     );
-
-    let (code, err) = run(&input, &["--where", "kc > 100"]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("the region is empty: 0 of the 2 points"),
-        "{err}"
+    refused(
+        &input,
+        &["--where", "kc > 100"],
+        &["the region is empty: 0 of the 2 points"],
     );
-
-    let (code, err) = run(&input, &["--set", "kc=2"]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("--set: the parameters of every point come from the sweep"),
-        "{err}"
+    refused(
+        &input,
+        &["--set", "kc=2"],
+        &["--set: the parameters of every point come from the sweep"],
     );
-
-    let (code, err) = run(&input, &["--threshold", "0.2"]);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("--threshold 0.2: the sweep used 0.05"),
-        "{err}"
+    refused(
+        &input,
+        &["--threshold", "0.2"],
+        &["--threshold 0.2: the sweep used 0.05"],
     );
 
     // A failed point is never in the region, whatever --where says.
