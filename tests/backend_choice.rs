@@ -3,7 +3,7 @@
 //! `--compile` and `--interpret` choose for themselves.
 
 mod common;
-use common::{bgc, bgc_env, text, usage_error};
+use common::{bgc, bgc_env, temp_dir, text, usage_error};
 
 const NOTE: &str = "running it with the interpreter; pass --compile";
 
@@ -61,14 +61,7 @@ fn a_small_model_compiles_unless_the_limit_says_otherwise_and_the_flag_overrides
     let err = text(&limited.stderr);
     assert_eq!(limited.status.code(), Some(0), "{err}");
     assert!(err.contains("`msd` has") && err.contains(NOTE), "{err}");
-    let rows = |out: &std::process::Output| -> Vec<Vec<f64>> {
-        text(&out.stdout)
-            .lines()
-            .skip(1)
-            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-            .collect()
-    };
-    let (a, b) = (rows(&compiled), rows(&limited));
+    let (a, b) = (csv_rows(&compiled), csv_rows(&limited));
     assert_eq!(a.len(), b.len());
     for (ra, rb) in a.iter().zip(&b) {
         for (x, y) in ra.iter().zip(rb) {
@@ -101,4 +94,72 @@ fn contradictory_or_malformed_choices_are_usage_errors() {
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("BGC_COMPILE_UP_TO is `lots`"), "{err}");
+}
+
+/// The rows of a `simulate` CSV, header skipped.
+fn csv_rows(out: &std::process::Output) -> Vec<Vec<f64>> {
+    text(&out.stdout)
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn a_large_simulator_is_built_lightly_optimised_and_agrees_with_the_interpreter() {
+    // 450 masses: about 5,400 generated statements, above the light-profile limit
+    // (5,000), so its crate gets `opt-level = 1` and one codegen unit; the 10-mass
+    // chain keeps bgc's release profile.
+    let dir = temp_dir("backend", "light-profile");
+    for (n, light) in [("450", true), ("10", false)] {
+        let crate_dir = dir.join(format!("chain-{n}"));
+        let out = bgc(&[
+            "build",
+            "models/chain.bg",
+            "--const",
+            &format!("n={n}"),
+            "-o",
+            crate_dir.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let manifest = std::fs::read_to_string(crate_dir.join("Cargo.toml")).unwrap();
+        assert_eq!(
+            manifest.contains(
+                "[profile.release.package.\"bgc-sim-chain\"]\nopt-level = 1\ncodegen-units = 1\n"
+            ),
+            light,
+            "n = {n}:\n{manifest}"
+        );
+    }
+    // The lightly optimised simulator computes what the interpreter does.
+    let run = |backend: &str| {
+        let out = bgc(&[
+            "simulate",
+            "models/chain.bg",
+            "--const",
+            "n=450",
+            "--t-end",
+            "2",
+            "--dt",
+            "0.1",
+            "--plain-header",
+            backend,
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        csv_rows(&out)
+    };
+    let (compiled, interpreted) = (run("--compile"), run("--interpret"));
+    assert_eq!(compiled.len(), 21);
+    assert_eq!(compiled.len(), interpreted.len());
+    let moved = compiled.last().unwrap()[1..].iter().any(|v| v.abs() > 1e-6);
+    assert!(
+        moved,
+        "the chain must move for the comparison to mean anything"
+    );
+    for (a, b) in compiled.iter().zip(&interpreted) {
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() <= 1e-9 * (1.0 + x.abs()), "{x} vs {y}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

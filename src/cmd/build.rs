@@ -231,6 +231,10 @@ fn simulator_crate(
         file,
         &layout.mirrored_dependencies,
         &source::workspace_tables(&layout),
+        models
+            .iter()
+            .map(|(system, _)| super::generated_statements(system))
+            .sum(),
     );
     // The model name is an identifier (the grammar allows nothing else); it is escaped
     // all the same, so that no name can end the comment.
@@ -405,7 +409,9 @@ pub fn manifest(
     source: &Path,
     dependencies: &[String],
     workspace: &str,
+    statements: usize,
 ) -> String {
+    let package = format!("bgc-sim-{model}");
     let mut dependency_lines = String::new();
     for line in dependencies {
         dependency_lines.push_str(line);
@@ -427,9 +433,10 @@ pub fn manifest(
          {dependency_lines}\n\
          # A workspace of its own, even when generated inside another one: bgc's\n\
          # workspace tables and profiles, for the linked crates.\n\
-         {workspace}",
+         {workspace}{profile}",
         version = env!("CARGO_PKG_VERSION"),
-        package = toml_string(&format!("bgc-sim-{model}")),
+        profile = model_profile(&package, statements),
+        package = toml_string(&package),
         target = match target {
             CrateTarget::Binary(name) => format!(
                 "[[bin]]\nname = {}\npath = \"src/main.rs\"\n",
@@ -441,6 +448,31 @@ pub fn manifest(
             ),
         },
         source = toml_string(&source.to_string_lossy()),
+    )
+}
+
+/// Generated statements ([`super::generated_statements`]) above which a simulator crate
+/// is compiled with `opt-level = 1` and one codegen unit instead of bgc's release
+/// profile. On straight-line model code the higher levels buy no speed but cost rustc
+/// most of its time, and with one giant module the release profile's 16 codegen units
+/// add a thin-LTO pass that has nothing to parallelise. Measured on the 1,000-mass
+/// chain (about 14,000 statements; BENCHMARKS.md, "Large models"): cargo's build 14.3 s
+/// at the release profile, 8.4 s with this one, and its BDF and Tsit45 runs equally
+/// fast. Up to this size the release profile costs at most a few seconds and keeps the
+/// small models, whose sweeps run millions of steps, at full speed.
+pub const LIGHT_OPTIMISATION_ABOVE: usize = 5_000;
+
+/// The profile table a simulator crate of `statements` generated statements adds to
+/// bgc's (the other crates keep bgc's profile, so the built runtime is reused).
+fn model_profile(package: &str, statements: usize) -> String {
+    if statements <= LIGHT_OPTIMISATION_ABOVE {
+        return String::new();
+    }
+    format!(
+        "\n# More than {LIGHT_OPTIMISATION_ABOVE} generated statements: see \
+         LIGHT_OPTIMISATION_ABOVE in bgc.\n\
+         [profile.release.package.{}]\nopt-level = 1\ncodegen-units = 1\n",
+        toml_string(package)
     )
 }
 
@@ -721,6 +753,7 @@ mod tests {
                 source,
                 &[],
                 &workspace,
+                LIGHT_OPTIMISATION_ABOVE + 1,
             );
             std::fs::write(dir.join("Cargo.toml"), &text).unwrap();
             source::link_dir(&dir.join("runtime"), &runtime).unwrap();

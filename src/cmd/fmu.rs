@@ -430,6 +430,7 @@ fn shared_library(
         file,
         &layout.mirrored_dependencies,
         &build::source::workspace_tables(&layout),
+        super::generated_statements(system),
     );
     // The model name is an identifier and the GUID hex; both are escaped all the same.
     let lib = format!(
