@@ -70,9 +70,18 @@ impl Form {
 }
 
 /// The equations accepted so far, as eliminated unknown -> its form over free ones.
+///
+/// The forms are kept over free unknowns only, so [`Solver::reduce`] is one substitution
+/// per term. When an equation eliminates an unknown, only the forms that mention it are
+/// rewritten: `users` indexes them, so a model's checks cost in proportion to the
+/// substitutions they make, not (as a scan of every form would) the number of unknowns
+/// eliminated so far, which made the check of a 10,000-mass chain quadratic.
 #[derive(Default)]
 pub struct Solver {
     solved: std::collections::BTreeMap<usize, Form>,
+    /// Free unknown -> the eliminated unknowns whose forms may mention it (an entry can
+    /// be stale after a substitution cancels the term; it is then skipped).
+    users: std::collections::HashMap<usize, std::collections::BTreeSet<usize>>,
 }
 
 impl Solver {
@@ -98,10 +107,20 @@ impl Solver {
         // r = 0 (exponent space): x_v = -(r - k x_v) / k.
         let rest = r.mul_pow(&Form::var(v), -k);
         let value = rest.pow(-k.recip());
-        for s in self.solved.values_mut() {
-            if let Some(kv) = s.coefficient(v) {
-                *s = s.mul_pow(&Form::var(v), -kv).mul_pow(&value, kv);
+        for user in self.users.remove(&v).unwrap_or_default() {
+            let Some(form) = self.solved.get_mut(&user) else {
+                continue;
+            };
+            let Some(kv) = form.coefficient(v) else {
+                continue;
+            };
+            *form = form.mul_pow(&Form::var(v), -kv).mul_pow(&value, kv);
+            for &(w, _) in &form.terms {
+                self.users.entry(w).or_default().insert(user);
             }
+        }
+        for &(w, _) in &value.terms {
+            self.users.entry(w).or_default().insert(v);
         }
         self.solved.insert(v, value);
         Ok(())
@@ -131,5 +150,78 @@ mod tests {
         assert_eq!(e, n / m);
         // A free unknown stays free.
         assert_eq!(s.reduce(&Form::var(7)).dim(), None);
+    }
+
+    /// The elimination as first written: after each equation, every form is scanned for
+    /// the eliminated unknown. Quadratic, but plainly right: the oracle of the indexed one.
+    #[derive(Default)]
+    struct ScanningSolver {
+        solved: std::collections::BTreeMap<usize, Form>,
+    }
+
+    impl ScanningSolver {
+        fn reduce(&self, f: &Form) -> Form {
+            let mut out = Form::known(f.c);
+            for &(v, k) in &f.terms {
+                let term = self.solved.get(&v).cloned().unwrap_or(Form::var(v));
+                out = out.mul_pow(&term, k);
+            }
+            out
+        }
+        fn equate(&mut self, a: &Form, b: &Form) -> Result<(), Dim> {
+            let r = self.reduce(&a.div(b));
+            let Some(&(v, k)) = r.terms.last() else {
+                return if r.c.is_none() { Ok(()) } else { Err(r.c) };
+            };
+            let value = r.mul_pow(&Form::var(v), -k).pow(-k.recip());
+            for s in self.solved.values_mut() {
+                if let Some(kv) = s.coefficient(v) {
+                    *s = s.mul_pow(&Form::var(v), -kv).mul_pow(&value, kv);
+                }
+            }
+            self.solved.insert(v, value);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_indexed_elimination_agrees_with_scanning_every_form() {
+        // Random systems of products and powers of a dozen unknowns and known
+        // dimensions, consistent and contradictory ones mixed: both solvers accept
+        // and refuse the same equations, and reduce every unknown to the same form.
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move |n: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % n
+        };
+        let mut refused = 0;
+        for _ in 0..200 {
+            let (mut fast, mut oracle) = (Solver::default(), ScanningSolver::default());
+            for _ in 0..30 {
+                let mut side = || {
+                    let mut f = Form::known(Dim::of(
+                        next(3) as i64 - 1,
+                        next(3) as i64 - 1,
+                        next(5) as i64 - 2,
+                        0,
+                    ));
+                    for _ in 0..next(4) {
+                        let power = Rat::new(next(5) as i64 - 2, 1 + next(2) as i64);
+                        f = f.mul_pow(&Form::var(next(12) as usize), power);
+                    }
+                    f
+                };
+                let (a, b) = (side(), side());
+                let (x, y) = (fast.equate(&a, &b), oracle.equate(&a, &b));
+                assert_eq!(x, y, "{a:?} = {b:?}");
+                refused += usize::from(x.is_err());
+            }
+            for v in 0..12 {
+                assert_eq!(fast.reduce(&Form::var(v)), oracle.reduce(&Form::var(v)));
+            }
+        }
+        assert!(refused > 100, "the systems must also contradict: {refused}");
     }
 }
