@@ -35,6 +35,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 pub mod compare;
 pub mod linearize;
+mod stats;
 
 use crate::activity::{analyze, AnalysisOptions};
 use crate::model::{InitialCondition, Model, ModelInfo};
@@ -114,6 +115,7 @@ impl SolverArgs {
             columns: Vec::new(),
             plain_header: false,
             output: None,
+            stats: false,
         }
     }
 
@@ -166,6 +168,11 @@ pub struct SimulateArgs {
     /// Output file (default: standard output).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// After the run, print to standard error what the solver did (steps, right-hand
+    /// sides, Jacobians, LU factorisations) and the time of one right-hand side and one
+    /// Jacobian at the initial state (a timed loop of about 0.2 s each).
+    #[arg(long)]
+    pub stats: bool,
 }
 
 /// Options of `activity`: the run, the window and the analysis.
@@ -366,6 +373,9 @@ pub fn run_simulate_plotted(
             return ExitCode::from(1);
         }
     }
+    if args.stats {
+        stats::print_stats(model, &k, &options, &sim);
+    }
     report_failure(&sim, true)
 }
 
@@ -447,6 +457,9 @@ pub fn run_activity_plotted(
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
+    }
+    if args.sim.stats {
+        stats::print_stats(model, &k, &options, &sim);
     }
     if sim.failure.is_some() {
         eprintln!(
@@ -587,6 +600,7 @@ impl SimulateArgs {
         words.switch("--every-step", self.every_step);
         words.switch("--plain-header", self.plain_header);
         words.optional("--output", self.output.clone());
+        words.switch("--stats", self.stats);
         words.into()
     }
 }

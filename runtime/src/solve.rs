@@ -38,6 +38,7 @@
 //!   options or a failed equilibrium are an `Err`, before anything is integrated. A panic
 //!   in model code or the solver is caught and reported as a failure.
 
+mod cost;
 mod eqn;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -52,6 +53,7 @@ use crate::activity::BondMeasurement;
 use crate::equilibrium::{equilibrium, EquilibriumError, EquilibriumOptions};
 use crate::model::Model;
 use crate::sparsity::CompressedJacobian;
+pub use cost::{evaluation_cost, EvaluationCost, JacobianKind, Timing};
 use eqn::{Backend, Counters, DenseBackend, ModelEqn, SparseBackend};
 
 /// The integration method (command-line names `tsit45`, `bdf`, `esdirk`, `tr-bdf2`).
@@ -149,8 +151,14 @@ pub struct SolveStats {
     pub rhs_evals: usize,
     /// Further evaluations of [`Model::instrumented`] for the activity integrand.
     pub power_evals: usize,
-    /// Evaluations of [`Model::jacobian`].
+    /// Evaluations of the Jacobian (dense, or compressed: see [`evaluation_cost`]).
     pub jacobian_evals: usize,
+    /// LU factorisations of the implicit methods' Newton matrix (0 for the explicit one).
+    #[serde(default)]
+    pub lu_factorisations: usize,
+    /// Newton iterations of the implicit methods (0 for the explicit one).
+    #[serde(default)]
+    pub newton_iterations: usize,
 }
 
 /// Why and where a run stopped early.
@@ -338,11 +346,7 @@ pub fn simulate_with(
         return Ok(run.finish(Counters::default(), None));
     }
 
-    let mut compressed = if n > eqn::COMPRESSED_ABOVE || requested == Some(LinearAlgebra::Sparse) {
-        CompressedJacobian::for_model(model)
-    } else {
-        None
-    };
+    let mut compressed = compressed_jacobian(model, requested);
     let scales = tolerance_scales(model, k, options, &x0, &dx0, compressed.as_mut());
     run.state_atol = scales.iter().map(|s| options.atol * s).collect();
     let algebra = LinearAlgebra::choose(options.method, n, compressed.as_ref(), requested);
@@ -374,6 +378,21 @@ pub fn simulate_with(
         }
     };
     Ok(run.finish(counters, solver_steps))
+}
+
+/// The compressed Jacobian the solver uses instead of the dense one: above
+/// `eqn::COMPRESSED_ABOVE` states, or with sparse solves asked for, when the model has
+/// a pattern.
+fn compressed_jacobian(
+    model: &dyn Model,
+    requested: Option<LinearAlgebra>,
+) -> Option<CompressedJacobian> {
+    let n = model.info().states.len();
+    if n > eqn::COMPRESSED_ABOVE || requested == Some(LinearAlgebra::Sparse) {
+        CompressedJacobian::for_model(model)
+    } else {
+        None
+    }
 }
 
 /// The smallest model (in states) whose implicit solves go sparse by default: below
@@ -424,7 +443,7 @@ impl LinearAlgebra {
 }
 
 /// `BGC_LINEAR_ALGEBRA`, when set: `dense` or `sparse`.
-fn requested_linear_algebra() -> Result<Option<LinearAlgebra>, SolveError> {
+pub(crate) fn requested_linear_algebra() -> Result<Option<LinearAlgebra>, SolveError> {
     match std::env::var("BGC_LINEAR_ALGEBRA") {
         Err(_) => Ok(None),
         Ok(v) => match v.as_str() {
@@ -677,7 +696,7 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    fn finish(self, c: Counters, solver_stats: Option<(usize, usize)>) -> Simulation {
+    fn finish(self, c: Counters, solver_stats: Option<SolverCounts>) -> Simulation {
         let info = self.model.info();
         let nb = info.bonds.len();
         let n = info.states.len();
@@ -706,26 +725,29 @@ impl<'a> Run<'a> {
             work: diff(nb),
             stored_energy_change: e_to.iter().zip(&e_from).map(|(a, b)| a - b).collect(),
         };
-        let (steps, rejected) = solver_stats.unwrap_or((self.steps, 0));
+        let solver = solver_stats.unwrap_or(SolverCounts {
+            steps: self.steps,
+            ..SolverCounts::default()
+        });
         Simulation {
             times: self.times,
             states: self.states,
             outputs: self.outputs,
             measurement,
             stats: SolveStats {
-                steps,
-                rejected_steps: rejected,
+                steps: solver.steps,
+                rejected_steps: solver.rejected,
                 rhs_evals: c.rhs,
                 power_evals: c.instrumented + self.quadrature_evals,
                 jacobian_evals: c.jacobian,
+                lu_factorisations: solver.lu_factorisations,
+                newton_iterations: solver.newton_iterations,
             },
             failure: self.failure,
         }
     }
 }
 
-/// Builds the problem and runs the chosen method. Returns the solver's step counts
-/// (accepted, rejected) when a solver was made.
 /// The scale of each state, which its absolute tolerance is relative to: the error
 /// allowed in a state `x_i` is `rtol |x_i| + atol s_i`, where `s_i` is the largest of
 /// 1, `|x_i(0)|`, `|dx_i/dt(0)| h` and `|(J dx/dt)_i(0)| h^2 / 2`: how far the state's
@@ -819,7 +841,8 @@ macro_rules! start {
 }
 
 /// `integrate_dense` and `integrate_sparse`: one per linear-algebra backend (diffsol's
-/// method constructors want concrete types).
+/// method constructors want concrete types). Each builds the problem, runs the chosen
+/// method and returns diffsol's counts when a solver was made.
 macro_rules! integrate_with {
     ($name:ident, $B:ty, $LS:ty) => {
         fn $name(
@@ -827,7 +850,7 @@ macro_rules! integrate_with {
             eqn: ModelEqn<$B>,
             state_scale: &[f64],
             counters: &mut Counters,
-        ) -> Option<(usize, usize)> {
+        ) -> Option<SolverCounts> {
             let o = run.o;
             let nb = run.model.info().bonds.len();
             let mut builder = OdeBuilder::<<$B as Backend>::M>::new()
@@ -1038,14 +1061,28 @@ fn abs_integral_across_roots(a: f64, b: f64, c: f64, signed: f64) -> f64 {
     total
 }
 
-fn drive<'s, B: Backend, E, S>(run: &mut Run, eqn: &ModelEqn<B>, mut solver: S) -> (usize, usize)
+/// What diffsol's statistics say of a run.
+#[derive(Clone, Copy, Debug, Default)]
+struct SolverCounts {
+    steps: usize,
+    rejected: usize,
+    lu_factorisations: usize,
+    newton_iterations: usize,
+}
+
+fn drive<'s, B: Backend, E, S>(run: &mut Run, eqn: &ModelEqn<B>, mut solver: S) -> SolverCounts
 where
     E: OdeEquations<T = f64, V = B::V, M = B::M> + 's,
     S: OdeSolverMethod<'s, E>,
 {
     let stats = |s: &S| {
         let st = s.get_statistics();
-        (st.number_of_steps, st.number_of_error_test_failures)
+        SolverCounts {
+            steps: st.number_of_steps,
+            rejected: st.number_of_error_test_failures,
+            lu_factorisations: st.number_of_linear_solver_setups,
+            newton_iterations: st.number_of_nonlinear_solver_iterations,
+        }
     };
     let Some(mut tstop) = run.stops.next() else {
         return stats(&solver);

@@ -1,0 +1,97 @@
+//! `--stats` of `simulate` and `activity`: what the solver did in the run, and what one
+//! right-hand side and one Jacobian cost, printed to standard error after the run.
+//!
+//! ```text
+//! stats: bdf, dense LU, dense Jacobian, 2 states
+//!   accepted steps          118
+//!   rejected steps          3
+//!   right-hand sides        171
+//!   Jacobians               12
+//!   LU factorisations       12
+//!   Newton iterations       167
+//!   bond-power evaluations  354
+//!   per right-hand side     cpu 3.05e-9 s, wall 3.08e-9 s, 64512 calls
+//!   per Jacobian            cpu 4.61e-9 s, wall 4.67e-9 s, 43008 calls (1.5 right-hand sides)
+//! ```
+//!
+//! The times are means over a loop of about [`BUDGET`] each at the run's initial state
+//! (`crate::solve::evaluation_cost`), made after the run, so the run itself is timed
+//! by nothing. `cpu` is the thread's CPU time (absent where the system does not tell
+//! it), the figure to compare on a loaded machine.
+
+use std::time::Duration;
+
+use crate::model::Model;
+use crate::solve::{
+    evaluation_cost, EvaluationCost, JacobianKind, LinearAlgebra, Simulation, SolveOptions, Timing,
+};
+
+/// How long each evaluation is repeated.
+const BUDGET: Duration = Duration::from_millis(200);
+
+/// Prints the run's counts and the evaluation cost of `model` for `options`.
+pub(crate) fn print_stats(model: &dyn Model, k: &[f64], options: &SolveOptions, sim: &Simulation) {
+    let cost = evaluation_cost(model, k, options, BUDGET);
+    eprint!("{}", render(model, options, sim, cost.as_ref().ok()));
+    if let Err(e) = cost {
+        eprintln!("  (the evaluations could not be timed: {e})");
+    }
+}
+
+fn render(
+    model: &dyn Model,
+    options: &SolveOptions,
+    sim: &Simulation,
+    cost: Option<&EvaluationCost>,
+) -> String {
+    let s = &sim.stats;
+    let mut out = format!("stats: {}", options.method.name());
+    if let Some(c) = cost {
+        let algebra = match c.algebra {
+            LinearAlgebra::Dense => "dense LU",
+            LinearAlgebra::Sparse => "sparse LU",
+        };
+        let jacobian = match c.jacobian_kind {
+            JacobianKind::Dense => "dense Jacobian".to_string(),
+            JacobianKind::Compressed { passes } => {
+                format!("compressed Jacobian ({passes} passes)")
+            }
+        };
+        if c.jacobian.is_some() {
+            out += &format!(", {algebra}, {jacobian}");
+        }
+    }
+    out += &format!(", {} states\n", model.info().states.len());
+    for (what, count) in [
+        ("accepted steps", s.steps),
+        ("rejected steps", s.rejected_steps),
+        ("right-hand sides", s.rhs_evals),
+        ("Jacobians", s.jacobian_evals),
+        ("LU factorisations", s.lu_factorisations),
+        ("Newton iterations", s.newton_iterations),
+        ("bond-power evaluations", s.power_evals),
+    ] {
+        out += &format!("  {what:<22}  {count}\n");
+    }
+    if let Some(c) = cost {
+        out += &format!("  {:<22}  {}\n", "per right-hand side", timing(&c.rhs));
+        match &c.jacobian {
+            Some(j) => {
+                let ratio = j.cpu.zip(c.rhs.cpu).unwrap_or((j.wall, c.rhs.wall));
+                out += &format!(
+                    "  {:<22}  {} ({:.1} right-hand sides)\n",
+                    "per Jacobian",
+                    timing(j),
+                    ratio.0 / ratio.1
+                );
+            }
+            None => out += &format!("  {:<22}  - ({} uses none)\n", "per Jacobian", options.method.name()),
+        }
+    }
+    out
+}
+
+fn timing(t: &Timing) -> String {
+    let cpu = t.cpu.map_or(String::new(), |c| format!("cpu {c:.3e} s, "));
+    format!("{cpu}wall {:.3e} s, {} calls", t.wall, t.calls)
+}
