@@ -39,7 +39,9 @@ mod stats;
 
 use crate::activity::{analyze, AnalysisOptions};
 use crate::model::{InitialCondition, Model, ModelInfo};
-use crate::solve::{simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions};
+use crate::solve::{
+    simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions, Stopwatch,
+};
 use crate::suggest::closest;
 
 /// How the run starts.
@@ -357,10 +359,12 @@ pub fn run_simulate_plotted(
     let k = model.prepare(&overrides);
     let args = &with_model_defaults(args, info, &k);
     let options = solve_options(args, None);
+    let clock = Stopwatch::start();
     let sim = match simulate(model, &k, &options) {
         Ok(s) => s,
         Err(e) => return setup_error(&e),
     };
+    let run_time = clock.seconds();
     if let Err(e) = write_output(args.output.as_ref(), |w| {
         write_csv(w, info, &sim, &columns, args.plain_header)
     }) {
@@ -374,7 +378,7 @@ pub fn run_simulate_plotted(
         }
     }
     if args.stats {
-        stats::print_stats(model, &k, &options, &sim);
+        stats::print_stats(model, &k, &options, &sim, run_time);
     }
     report_failure(&sim, true)
 }
@@ -423,11 +427,13 @@ pub fn run_activity_plotted(
     let t_end = sim_args.solver.t_end.unwrap_or(DEFAULT_END_TIME);
     let window = (args.from.unwrap_or(0.0), args.to.unwrap_or(t_end));
     let options = solve_options(&sim_args, Some(window));
+    let clock = Stopwatch::start();
     let sim = match simulate(model, &k, &options) {
         Ok(s) => s,
         Err(SolveError::InvalidOptions(m)) => return usage(&m),
         Err(e) => return setup_error(&e),
     };
+    let run_time = clock.seconds();
     let report = analyze(
         info,
         &sim.measurement,
@@ -459,7 +465,7 @@ pub fn run_activity_plotted(
         }
     }
     if args.sim.stats {
-        stats::print_stats(model, &k, &options, &sim);
+        stats::print_stats(model, &k, &options, &sim, run_time);
     }
     if sim.failure.is_some() {
         eprintln!(

@@ -53,7 +53,7 @@ use crate::activity::BondMeasurement;
 use crate::equilibrium::{equilibrium, EquilibriumError, EquilibriumOptions};
 use crate::model::Model;
 use crate::sparsity::CompressedJacobian;
-pub use cost::{evaluation_cost, EvaluationCost, JacobianKind, Timing};
+pub use cost::{evaluation_cost, EvaluationCost, JacobianKind, Stopwatch, Timing};
 use eqn::{Backend, Counters, DenseBackend, ModelEqn, SparseBackend};
 
 /// The integration method (command-line names `tsit45`, `bdf`, `esdirk`, `tr-bdf2`).

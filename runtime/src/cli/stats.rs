@@ -30,9 +30,16 @@ use crate::solve::{
 const BUDGET: Duration = Duration::from_millis(200);
 
 /// Prints the run's counts and the evaluation cost of `model` for `options`.
-pub(crate) fn print_stats(model: &dyn Model, k: &[f64], options: &SolveOptions, sim: &Simulation) {
+/// `run_time`: the seconds of wall and CPU time the run took (`simulate` itself).
+pub(crate) fn print_stats(
+    model: &dyn Model,
+    k: &[f64],
+    options: &SolveOptions,
+    sim: &Simulation,
+    run_time: (f64, Option<f64>),
+) {
     let cost = evaluation_cost(model, k, options, BUDGET);
-    eprint!("{}", render(model, options, sim, cost.as_ref().ok()));
+    eprint!("{}", render(model, options, sim, run_time, cost.as_ref().ok()));
     if let Err(e) = cost {
         eprintln!("  (the evaluations could not be timed: {e})");
     }
@@ -42,6 +49,7 @@ fn render(
     model: &dyn Model,
     options: &SolveOptions,
     sim: &Simulation,
+    run_time: (f64, Option<f64>),
     cost: Option<&EvaluationCost>,
 ) -> String {
     let s = &sim.stats;
@@ -62,6 +70,9 @@ fn render(
         }
     }
     out += &format!(", {} states\n", model.info().states.len());
+    let (wall, cpu) = run_time;
+    let cpu = cpu.map_or(String::new(), |c| format!("cpu {c:.3} s, "));
+    out += &format!("  {:<22}  {cpu}wall {wall:.3} s\n", "run");
     for (what, count) in [
         ("accepted steps", s.steps),
         ("rejected steps", s.rejected_steps),

@@ -134,15 +134,14 @@ fn time_equations<B: Backend>(
 /// the budget, and the clocks are read only between batches.
 fn time_calls(budget: Duration, mut call: impl FnMut()) -> Timing {
     call();
-    let cpu_start = thread_cpu_time();
-    let start = Instant::now();
+    let clock = Stopwatch::start();
     let (mut calls, mut batch) = (0usize, 1usize);
     loop {
         for _ in 0..batch {
             call();
         }
         calls += batch;
-        let elapsed = start.elapsed();
+        let elapsed = clock.wall.elapsed();
         if elapsed >= budget {
             break;
         }
@@ -155,11 +154,39 @@ fn time_calls(budget: Duration, mut call: impl FnMut()) -> Timing {
         };
         batch = batch.saturating_mul(2).min(fits).max(1);
     }
-    let wall = start.elapsed().as_secs_f64() / calls as f64;
-    let cpu = cpu_start
-        .zip(thread_cpu_time())
-        .map(|(a, b)| b.saturating_sub(a).as_secs_f64() / calls as f64);
-    Timing { calls, wall, cpu }
+    let (wall, cpu) = clock.seconds();
+    Timing {
+        calls,
+        wall: wall / calls as f64,
+        cpu: cpu.map(|c| c / calls as f64),
+    }
+}
+
+/// Wall and CPU time since it was started: the CPU time of the thread that started
+/// and reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct Stopwatch {
+    wall: Instant,
+    cpu: Option<Duration>,
+}
+
+impl Stopwatch {
+    pub fn start() -> Stopwatch {
+        Stopwatch {
+            cpu: thread_cpu_time(),
+            wall: Instant::now(),
+        }
+    }
+
+    /// Seconds of wall time and, where the system tells it, of the thread's CPU time.
+    pub fn seconds(&self) -> (f64, Option<f64>) {
+        let wall = self.wall.elapsed().as_secs_f64();
+        let cpu = self
+            .cpu
+            .zip(thread_cpu_time())
+            .map(|(a, b)| b.saturating_sub(a).as_secs_f64());
+        (wall, cpu)
+    }
 }
 
 /// The CPU time this thread has run, where the system tells it (Linux's scheduler
