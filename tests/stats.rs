@@ -94,7 +94,9 @@ fn the_interpreter_prints_the_run_and_the_cost_of_its_evaluations() {
     );
     assert_plausible(&stats);
     // The CSV is written as without `--stats`.
-    assert!(std::fs::read_to_string(&csv).unwrap().starts_with("time [s],"));
+    assert!(std::fs::read_to_string(&csv)
+        .unwrap()
+        .starts_with("time [s],"));
 }
 
 #[test]
@@ -144,7 +146,10 @@ fn the_explicit_method_has_no_jacobian_to_time() {
         "1",
         "--stats",
         "-o",
-        temp_dir("stats", "tsit45").join("out.csv").to_str().unwrap(),
+        temp_dir("stats", "tsit45")
+            .join("out.csv")
+            .to_str()
+            .unwrap(),
     ]);
     assert!(stats.contains("stats: tsit45, 2 states"), "{stats}");
     assert_eq!(count(&stats, "Jacobians"), 0);

@@ -3,21 +3,28 @@
 //!
 //! ```text
 //! stats: bdf, dense LU, dense Jacobian, 2 states
-//!   accepted steps          118
-//!   rejected steps          3
-//!   right-hand sides        171
-//!   Jacobians               12
-//!   LU factorisations       12
-//!   Newton iterations       167
-//!   bond-power evaluations  354
-//!   per right-hand side     cpu 3.05e-9 s, wall 3.08e-9 s, 64512 calls
-//!   per Jacobian            cpu 4.61e-9 s, wall 4.67e-9 s, 43008 calls (1.5 right-hand sides)
+//!   run                     cpu 0.001 s, wall 0.013 s
+//!   accepted steps          1266
+//!   rejected steps          0
+//!   right-hand sides        1456
+//!   Jacobians               26
+//!   LU factorisations       107
+//!   Newton iterations       1454
+//!   bond-power evaluations  3798
+//!   per right-hand side     cpu 1.467e-7 s, wall 4.153e-7 s, 523889 calls
+//!   per Jacobian            cpu 3.148e-7 s, wall 9.156e-7 s, 218442 calls (2.1 right-hand sides)
 //! ```
 //!
-//! The times are means over a loop of about [`BUDGET`] each at the run's initial state
-//! (`crate::solve::evaluation_cost`), made after the run, so the run itself is timed
-//! by nothing. `cpu` is the thread's CPU time (absent where the system does not tell
-//! it), the figure to compare on a loaded machine.
+//! (`bgc simulate models/msd.bg --interpret --stats`, on a loaded machine.) `run` is
+//! the time of the integration itself (from the initial state to the samples and the
+//! bond measurement), read before and after it. The `per` times are means over a loop
+//! of about [`BUDGET`] each at the run's initial state (`crate::solve::evaluation_cost`),
+//! made after the run, so the solver's loop is timed by nothing; the Jacobian is the
+//! one the run used (dense, or compressed and written into the sparse matrix), and its
+//! cost is also given in right-hand sides. `cpu` is the thread's CPU time (absent
+//! where the system does not tell it), the figure to compare on a loaded machine.
+//! Jacobians can be fewer than LU factorisations: the implicit methods refactorise
+//! with a new step size without a new Jacobian.
 
 use std::time::Duration;
 
@@ -39,7 +46,10 @@ pub(crate) fn print_stats(
     run_time: (f64, Option<f64>),
 ) {
     let cost = evaluation_cost(model, k, options, BUDGET);
-    eprint!("{}", render(model, options, sim, run_time, cost.as_ref().ok()));
+    eprint!(
+        "{}",
+        render(model, options, sim, run_time, cost.as_ref().ok())
+    );
     if let Err(e) = cost {
         eprintln!("  (the evaluations could not be timed: {e})");
     }
@@ -96,7 +106,13 @@ fn render(
                     ratio.0 / ratio.1
                 );
             }
-            None => out += &format!("  {:<22}  - ({} uses none)\n", "per Jacobian", options.method.name()),
+            None => {
+                out += &format!(
+                    "  {:<22}  - ({} uses none)\n",
+                    "per Jacobian",
+                    options.method.name()
+                )
+            }
         }
     }
     out

@@ -13,7 +13,7 @@
 
 use std::time::{Duration, Instant};
 
-use diffsol::{Matrix, NonLinearOp, NonLinearOpJacobian, Op, OdeEquations, Vector};
+use diffsol::{Matrix, NonLinearOp, NonLinearOpJacobian, OdeEquations, Op, Vector};
 
 use super::eqn::{Backend, DenseBackend, ModelEqn, SparseBackend};
 use super::{
