@@ -35,10 +35,13 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 pub mod compare;
 pub mod linearize;
+mod stats;
 
 use crate::activity::{analyze, AnalysisOptions};
 use crate::model::{InitialCondition, Model, ModelInfo};
-use crate::solve::{simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions};
+use crate::solve::{
+    simulate, Initial, Method, Output, Simulation, SolveError, SolveOptions, Stopwatch,
+};
 use crate::suggest::closest;
 
 /// How the run starts.
@@ -114,6 +117,7 @@ impl SolverArgs {
             columns: Vec::new(),
             plain_header: false,
             output: None,
+            stats: false,
         }
     }
 
@@ -166,6 +170,11 @@ pub struct SimulateArgs {
     /// Output file (default: standard output).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// After the run, print to standard error what the solver did (steps, right-hand
+    /// sides, Jacobians, LU factorisations) and the time of one right-hand side and one
+    /// Jacobian at the initial state (a timed loop of about 0.2 s each).
+    #[arg(long)]
+    pub stats: bool,
 }
 
 /// Options of `activity`: the run, the window and the analysis.
@@ -350,10 +359,12 @@ pub fn run_simulate_plotted(
     let k = model.prepare(&overrides);
     let args = &with_model_defaults(args, info, &k);
     let options = solve_options(args, None);
+    let clock = Stopwatch::start();
     let sim = match simulate(model, &k, &options) {
         Ok(s) => s,
         Err(e) => return setup_error(&e),
     };
+    let run_time = clock.seconds();
     if let Err(e) = write_output(args.output.as_ref(), |w| {
         write_csv(w, info, &sim, &columns, args.plain_header)
     }) {
@@ -365,6 +376,9 @@ pub fn run_simulate_plotted(
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
+    }
+    if args.stats {
+        stats::print_stats(model, &k, &options, &sim, run_time);
     }
     report_failure(&sim, true)
 }
@@ -413,11 +427,13 @@ pub fn run_activity_plotted(
     let t_end = sim_args.solver.t_end.unwrap_or(DEFAULT_END_TIME);
     let window = (args.from.unwrap_or(0.0), args.to.unwrap_or(t_end));
     let options = solve_options(&sim_args, Some(window));
+    let clock = Stopwatch::start();
     let sim = match simulate(model, &k, &options) {
         Ok(s) => s,
         Err(SolveError::InvalidOptions(m)) => return usage(&m),
         Err(e) => return setup_error(&e),
     };
+    let run_time = clock.seconds();
     let report = analyze(
         info,
         &sim.measurement,
@@ -447,6 +463,9 @@ pub fn run_activity_plotted(
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
+    }
+    if args.sim.stats {
+        stats::print_stats(model, &k, &options, &sim, run_time);
     }
     if sim.failure.is_some() {
         eprintln!(
@@ -587,6 +606,7 @@ impl SimulateArgs {
         words.switch("--every-step", self.every_step);
         words.switch("--plain-header", self.plain_header);
         words.optional("--output", self.output.clone());
+        words.switch("--stats", self.stats);
         words.into()
     }
 }
