@@ -438,8 +438,17 @@ fn requested_linear_algebra() -> Result<Option<LinearAlgebra>, SolveError> {
     }
 }
 
+/// Whether every number is finite: without a branch per number (checked on every
+/// step, for every state and bond integral, where the answer is nearly always yes).
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |finite, x| finite & x.is_finite())
+}
+
 /// Which number went non-finite: `(state, in_state, value)`.
 fn first_nonfinite(x: &[f64], dx: &[f64]) -> Option<(usize, bool, f64)> {
+    if all_finite(x) && all_finite(dx) {
+        return None;
+    }
     x.iter()
         .position(|v| !v.is_finite())
         .map(|i| (i, true, x[i]))
@@ -876,7 +885,8 @@ fn min_step_at(t: f64) -> f64 {
 /// The bond power `[|e f|..., e f...]` integrated over one accepted step of an implicit
 /// method: 3-point Gauss-Legendre on the method's interpolant of the step (the
 /// polynomial its error control accepted), one instrumented model evaluation per node;
-/// `|e f|` across a sign change as in [`gauss_3_integrals`].
+/// `|e f|` across a sign change integrated exactly ([`gauss_3_fast`],
+/// [`abs_integral_across_roots`]).
 struct Quadrature<B: Backend> {
     /// The interpolated state at a node.
     x: B::V,
@@ -886,6 +896,11 @@ struct Quadrature<B: Backend> {
     /// Each bond's power at each node of the step (one vector per node, so that the
     /// loop over the bonds reads them in order).
     power: [Vec<f64>; 3],
+    /// Each bond's `(integral p, integral |p|)` over the step on [-1, 1]
+    /// ([`gauss_3_fast`]), NaN in the second where the exact integration across
+    /// roots is still to be done.
+    signed_step: Vec<f64>,
+    abs_step: Vec<f64>,
     /// Instrumented evaluations made.
     evals: usize,
 }
@@ -906,6 +921,8 @@ impl<B: Backend> Quadrature<B> {
             effort: vec![0.0; nb],
             flow: vec![0.0; nb],
             power: [vec![0.0; nb], vec![0.0; nb], vec![0.0; nb]],
+            signed_step: vec![0.0; nb],
+            abs_step: vec![0.0; nb],
             evals: 0,
         }
     }
@@ -945,11 +962,25 @@ impl<B: Backend> Quadrature<B> {
                 *p = e * f;
             }
         }
+        // Three passes, so that the first (every bond, every step) has no branch and
+        // runs on vectors: the Gauss sums and the sign test; then the rare bonds whose
+        // power changes sign inside the step; then the running integrals.
         let [p0, p1, p2] = &self.power;
         let nodes = p0.iter().zip(p1).zip(p2);
-        for (((p0, p1), p2), (signed, abs)) in nodes.zip(signed.iter_mut().zip(abs)) {
-            let (signed_step, abs_step) = gauss_3_integrals(&[*p0, *p1, *p2]);
+        let steps = self.signed_step.iter_mut().zip(&mut self.abs_step);
+        for (((p0, p1), p2), (signed_step, abs_step)) in nodes.zip(steps) {
+            (*signed_step, *abs_step) = gauss_3_fast(&[*p0, *p1, *p2]);
+        }
+        for (bond, abs_step) in self.abs_step.iter_mut().enumerate() {
+            if abs_step.is_nan() {
+                let (a, b, c) = quadratic_through_nodes(&[p0[bond], p1[bond], p2[bond]]);
+                *abs_step = abs_integral_across_roots(a, b, c, self.signed_step[bond]);
+            }
+        }
+        for (signed, signed_step) in signed.iter_mut().zip(&self.signed_step) {
             *signed += half * signed_step;
+        }
+        for (abs, abs_step) in abs.iter_mut().zip(&self.abs_step) {
             *abs += half * abs_step;
         }
         Ok(())
@@ -963,41 +994,58 @@ impl<B: Backend> Quadrature<B> {
 /// integrates to its order, so `|q|` is integrated exactly, piece by piece between
 /// its roots ([`abs_integral_across_roots`]): the error at a sign change is then that
 /// of the quadratic, not of the rule across the kink.
-///
-/// Called for every bond on every step, so the common case (the power keeps its sign
-/// over the step) is decided with comparisons and products only, without a division.
-#[inline(always)]
+#[cfg(test)]
 fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
+    let (signed, abs) = gauss_3_fast(p);
+    if abs.is_nan() {
+        let (a, b, c) = quadratic_through_nodes(p);
+        (signed, abs_integral_across_roots(a, b, c, signed))
+    } else {
+        (signed, abs)
+    }
+}
+
+/// `q(x) = a x^2 + b x + c` through the power at the Gauss nodes `-s, 0, s`: `(a, b, c)`.
+#[inline(always)]
+fn quadratic_through_nodes(p: &[f64; 3]) -> (f64, f64, f64) {
     let s = GAUSS_3[2].0;
+    (
+        (p[0] + p[2] - 2.0 * p[1]) / (2.0 * s * s),
+        (p[2] - p[0]) / (2.0 * s),
+        p[1],
+    )
+}
+
+/// `gauss_3_integrals` (the tests' reference: the two below combined) where `q` keeps
+/// its sign over the step; the second value is
+/// NaN where it may not (then [`abs_integral_across_roots`] decides).
+///
+/// Called for every bond on every step, so it has no branch (comparisons combined
+/// with `&` and `|`, the result chosen by a select), and a loop of it over the bonds
+/// runs on vectors.
+#[inline(always)]
+fn gauss_3_fast(p: &[f64; 3]) -> (f64, f64) {
     let (w_outer, w_centre) = (GAUSS_3[0].1, GAUSS_3[1].1);
     let signed = w_outer * (p[0] + p[2]) + w_centre * p[1];
-    // q(x) = a x^2 + b x + c through the nodes -s, 0, s.
-    let (c, b, a) = (
-        p[1],
-        (p[2] - p[0]) / (2.0 * s),
-        (p[0] + p[2] - 2.0 * p[1]) / (2.0 * s * s),
-    );
+    let (a, b, c) = quadratic_through_nodes(p);
     // The common case: the ends and the nodes agree in sign and the vertex, when
     // inside, does not cross zero. With all five values of one sign, q can only cross
     // zero at a vertex that bulges towards it (a > 0 above zero, a < 0 below) inside
     // the step (|vertex| = |b| / 2|a| < 1) and beyond zero (q(vertex) = c - b^2 / 4a of
-    // the other sign, i.e. b^2 > 4 a c for either sign of a).
+    // the other sign, i.e. b^2 > 4 a c for either sign of a). A NaN anywhere fails
+    // both sign tests, so it takes the exact path too.
     let (left, right) = (a - b + c, a + b + c);
-    // (`&` and `|`, not `&&` and `||`: no branch to mispredict until the verdict.)
     let above = (p[0] >= 0.0) & (p[1] >= 0.0) & (p[2] >= 0.0) & (left >= 0.0) & (right >= 0.0);
     let below = (p[0] <= 0.0) & (p[1] <= 0.0) & (p[2] <= 0.0) & (left <= 0.0) & (right <= 0.0);
     let dips = (above & (a > 0.0)) | (below & (a < 0.0));
     let crosses = dips & (b.abs() < 2.0 * a.abs()) & (b * b > 4.0 * a * c);
-    if (above | below) & !crosses {
-        (signed, signed.abs())
-    } else {
-        (signed, abs_integral_across_roots(a, b, c, signed))
-    }
+    let keeps_sign = (above | below) & !crosses;
+    (signed, if keeps_sign { signed.abs() } else { f64::NAN })
 }
 
 /// `integral |q|` over `[-1, 1]` of `q(x) = a x^2 + b x + c`, exactly, piece by piece
 /// between its roots inside the interval (`|signed|`, the Gauss sum, when it has
-/// none): the rare case of [`gauss_3_integrals`], kept out of its way.
+/// none): the rare case of [`gauss_3_fast`], kept out of its way.
 #[cold]
 #[inline(never)]
 fn abs_integral_across_roots(a: f64, b: f64, c: f64, signed: f64) -> f64 {
@@ -1145,7 +1193,10 @@ where
             run.fail(message, Some(i));
             break;
         }
-        if let Some(b) = g.iter().position(|v| !v.is_finite()) {
+        if let Some(b) = (!all_finite(&g))
+            .then(|| g.iter().position(|v| !v.is_finite()))
+            .flatten()
+        {
             let nb = g.len() / 2;
             let bond = &run.model.info().bonds[b % nb].name;
             let message = format!("the power on bond `{bond}` became non-finite by t = {t}");
