@@ -971,8 +971,9 @@ impl<B: Backend> Quadrature<B> {
         for (((p0, p1), p2), (signed_step, abs_step)) in nodes.zip(steps) {
             (*signed_step, *abs_step) = gauss_3_fast(&[*p0, *p1, *p2]);
         }
+        let any_exact = self.abs_step.iter().fold(false, |any, v| any | v.is_nan());
         for (bond, abs_step) in self.abs_step.iter_mut().enumerate() {
-            if abs_step.is_nan() {
+            if any_exact && abs_step.is_nan() {
                 let (a, b, c) = quadratic_through_nodes(&[p0[bond], p1[bond], p2[bond]]);
                 *abs_step = abs_integral_across_roots(a, b, c, self.signed_step[bond]);
             }
