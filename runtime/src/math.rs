@@ -17,8 +17,14 @@ pub fn interpolate<T: Scalar>(xs: &[f64], ys: &[f64], x: T) -> T {
     if v >= xs[last] {
         return T::from(ys[last]);
     }
-    // Index of the segment [xs[i], xs[i + 1]] that holds v.
-    let i = xs.partition_point(|&xi| xi <= v) - 1;
+    // Index of the segment [xs[i], xs[i + 1]] that holds v: in a short table (a drive
+    // cycle's breakpoints, looked up at every evaluation) by counting, which has no
+    // branch to mispredict; in a long one by bisection.
+    let i = if xs.len() <= 32 {
+        xs.iter().fold(0, |below, &xi| below + usize::from(xi <= v)) - 1
+    } else {
+        xs.partition_point(|&xi| xi <= v) - 1
+    };
     let slope = (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]);
     (x - xs[i]) * slope + ys[i]
 }

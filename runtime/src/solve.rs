@@ -966,11 +966,7 @@ impl<B: Backend> Quadrature<B> {
         // runs on vectors: the Gauss sums and the sign test; then the rare bonds whose
         // power changes sign inside the step; then the running integrals.
         let [p0, p1, p2] = &self.power;
-        let nodes = p0.iter().zip(p1).zip(p2);
-        let steps = self.signed_step.iter_mut().zip(&mut self.abs_step);
-        for (((p0, p1), p2), (signed_step, abs_step)) in nodes.zip(steps) {
-            (*signed_step, *abs_step) = gauss_3_fast(&[*p0, *p1, *p2]);
-        }
+        gauss_3_pass([p0, p1, p2], &mut self.signed_step, &mut self.abs_step);
         let any_exact = self.abs_step.iter().fold(false, |any, v| any | v.is_nan());
         for (bond, abs_step) in self.abs_step.iter_mut().enumerate() {
             if any_exact && abs_step.is_nan() {
@@ -1003,6 +999,32 @@ fn gauss_3_integrals(p: &[f64; 3]) -> (f64, f64) {
         (signed, abs_integral_across_roots(a, b, c, signed))
     } else {
         (signed, abs)
+    }
+}
+
+/// [`gauss_3_fast`] for every bond: `p[node][bond]` in, the two integrals out. With
+/// AVX2 where the processor has it (four bonds at a time instead of two; the same
+/// operations, so the same bits: Rust never fuses a product and a sum).
+fn gauss_3_pass(p: [&[f64]; 3], signed: &mut [f64], abs: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { gauss_3_pass_avx2(p, signed, abs) };
+    }
+    gauss_3_pass_inline(p, signed, abs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gauss_3_pass_avx2(p: [&[f64]; 3], signed: &mut [f64], abs: &mut [f64]) {
+    gauss_3_pass_inline(p, signed, abs)
+}
+
+#[inline(always)]
+fn gauss_3_pass_inline(p: [&[f64]; 3], signed: &mut [f64], abs: &mut [f64]) {
+    let nodes = p[0].iter().zip(p[1]).zip(p[2]);
+    for (((p0, p1), p2), (signed, abs)) in nodes.zip(signed.iter_mut().zip(abs)) {
+        (*signed, *abs) = gauss_3_fast(&[*p0, *p1, *p2]);
     }
 }
 

@@ -262,16 +262,9 @@ impl<'m, B: Backend> ModelEqn<'m, B> {
         if self.nonfinite.get().is_some() {
             return;
         }
-        let found = x
-            .iter()
-            .position(|v| !v.is_finite())
-            .map(|i| (i, true, x[i]))
-            .or_else(|| {
-                dx.iter()
-                    .position(|v| !v.is_finite())
-                    .map(|i| (i, false, dx[i]))
-            });
-        if let Some((state, in_state, value)) = found {
+        // On every evaluation: `first_nonfinite` decides the common case without a
+        // branch per number.
+        if let Some((state, in_state, value)) = super::first_nonfinite(x, dx) {
             self.nonfinite.set(Some(NonFinite {
                 t,
                 state,
