@@ -1317,6 +1317,38 @@ mod tests {
     }
 
     #[test]
+    fn the_vectorised_pass_over_the_bonds_gives_the_scalar_results_to_the_bit() {
+        // Node values of every sign, some NaN, in lengths that leave vector remainders.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for n in [1, 2, 3, 5, 8, 118, 237] {
+            let p: Vec<Vec<f64>> = (0..3)
+                .map(|_| {
+                    (0..n)
+                        .map(|_| match next() {
+                            v if v > 0.95 => f64::NAN,
+                            v if v > 0.9 => 0.0,
+                            v => v * 1e3,
+                        })
+                        .collect()
+                })
+                .collect();
+            let (mut signed, mut abs) = (vec![0.0; n], vec![0.0; n]);
+            super::gauss_3_pass([&p[0], &p[1], &p[2]], &mut signed, &mut abs);
+            for b in 0..n {
+                let (s, a) = super::gauss_3_fast(&[p[0][b], p[1][b], p[2][b]]);
+                assert_eq!(s.to_bits(), signed[b].to_bits(), "n {n}, bond {b}");
+                assert_eq!(a.to_bits(), abs[b].to_bits(), "n {n}, bond {b}");
+            }
+        }
+    }
+
+    #[test]
     fn the_activity_of_a_step_is_exact_across_sign_changes_of_a_quadratic() {
         // x^2 - 1/4: two sign changes; integral 1/6, integral of |.| 1/2 (the Gauss
         // sum of |p| at the nodes would give 0.611).
