@@ -1317,6 +1317,16 @@ mod tests {
     use super::gauss_3_integrals;
 
     /// The power at the Gauss nodes of `p(x)` on [-1, 1].
+    /// A small deterministic generator (xorshift64) of numbers in [-1, 1).
+    fn uniform_in_minus_one_one(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
     fn at_nodes(p: impl Fn(f64) -> f64) -> [f64; 3] {
         let s = (0.6f64).sqrt();
         [p(-s), p(0.0), p(s)]
@@ -1324,15 +1334,9 @@ mod tests {
 
     #[test]
     fn the_activity_of_a_step_agrees_with_a_fine_midpoint_sum_of_the_quadratic() {
-        // Node values of every sign pattern and curvature (a small deterministic
-        // generator): the fast sign test must never take a crossing for none.
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        // Node values of every sign pattern and curvature: the fast sign test must
+        // never take a crossing for none.
+        let mut next = uniform_in_minus_one_one(0x2545_f491_4f6c_dd1d);
         let s = (0.6f64).sqrt();
         for _ in 0..2000 {
             let p = [next(), next() + 0.5 * next(), next()];
@@ -1356,13 +1360,7 @@ mod tests {
     #[test]
     fn the_vectorised_pass_over_the_bonds_gives_the_scalar_results_to_the_bit() {
         // Node values of every sign, some NaN, in lengths that leave vector remainders.
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform_in_minus_one_one(0x9e37_79b9_7f4a_7c15);
         for n in [1, 2, 3, 5, 8, 118, 237] {
             let p: Vec<Vec<f64>> = (0..3)
                 .map(|_| {
