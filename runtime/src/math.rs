@@ -5,7 +5,8 @@ use crate::Scalar;
 
 /// Linear interpolation in a table with strictly increasing `xs`, held at the first
 /// and last value outside the table. The derivative is the slope of the segment (zero
-/// outside).
+/// outside). A NaN argument gives NaN (the run then fails on a non-finite value, with
+/// its time and state, instead of panicking on a segment index).
 pub fn interpolate<T: Scalar>(xs: &[f64], ys: &[f64], x: T) -> T {
     debug_assert_eq!(xs.len(), ys.len());
     debug_assert!(!xs.is_empty());
@@ -16,6 +17,9 @@ pub fn interpolate<T: Scalar>(xs: &[f64], ys: &[f64], x: T) -> T {
     }
     if v >= xs[last] {
         return T::from(ys[last]);
+    }
+    if v.is_nan() {
+        return x;
     }
     // Index of the segment [xs[i], xs[i + 1]] that holds v: in a short table (a drive
     // cycle's breakpoints, looked up at every evaluation) by counting, which has no
@@ -43,5 +47,15 @@ mod tests {
         assert_eq!(interpolate(&xs, &ys, 10.0), 11000.0);
         let d = interpolate(&xs, &ys, Dual::variable(0.1));
         assert!((d.d - 11000.0 / 0.3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_nan_argument_gives_nan_in_short_and_long_tables() {
+        for n in [3, 100] {
+            let xs: Vec<f64> = (0..n).map(|i| i as f64).collect();
+            let ys: Vec<f64> = xs.iter().map(|x| 2.0 * x).collect();
+            assert!(interpolate(&xs, &ys, f64::NAN).is_nan(), "{n} points");
+            assert!(interpolate(&xs, &ys, Dual::variable(f64::NAN)).v.is_nan());
+        }
     }
 }
