@@ -319,40 +319,14 @@ impl Gen<'_> {
             let read_k = self.read_k(&params, &consts, &used);
             quote!(#read_k #body)
         };
-        if inits.len() <= SPLIT_ABOVE {
-            let body = body_of(0..inits.len());
-            let method = quote! {
-                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
-                fn initial_state(&self, k: &[f64], x0: &mut [f64]) {
-                    use ::bgc_runtime::Scalar;
-                    #body
-                }
-            };
-            return (method, TokenStream::new());
-        }
-        let mut parts = TokenStream::new();
-        let mut calls = TokenStream::new();
-        for (n, start) in (0..inits.len()).step_by(PART_STEPS).enumerate() {
-            let body = body_of(start..(start + PART_STEPS).min(inits.len()));
-            let name = format_ident!("initial_state_part_{}", n);
-            let doc = format!(" Initial values, part {} of `initial_state`.", n + 1);
-            parts.extend(quote! {
-                #[doc = #doc]
-                #[inline(never)]
-                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
-                fn #name(k: &[f64], x0: &mut [f64]) {
-                    use ::bgc_runtime::Scalar;
-                    #body
-                }
-            });
-            calls.extend(quote!(Self::#name(k, x0);));
-        }
-        let method = quote! {
-            fn initial_state(&self, k: &[f64], x0: &mut [f64]) {
-                #calls
-            }
-        };
-        (method, parts)
+        split_method(
+            "initial_state",
+            "Initial values",
+            quote!(k: &[f64], x0: &mut [f64]),
+            quote!(k, x0),
+            inits.len(),
+            body_of,
+        )
     }
 
     /// `stored_energy`: one closed-form energy per state (NaN where there is none); in
@@ -393,41 +367,65 @@ impl Gen<'_> {
             }
             quote!(#read_k #read_x #body)
         };
-        if exprs.len() <= SPLIT_ABOVE {
-            let body = body_of(0..exprs.len());
-            let method = quote! {
-                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
-                fn stored_energy(&self, x: &[f64], k: &[f64], energy: &mut [f64]) {
-                    use ::bgc_runtime::Scalar;
-                    #body
-                }
-            };
-            return (method, TokenStream::new());
-        }
-        let mut parts = TokenStream::new();
-        let mut calls = TokenStream::new();
-        for (n, start) in (0..exprs.len()).step_by(PART_STEPS).enumerate() {
-            let body = body_of(start..(start + PART_STEPS).min(exprs.len()));
-            let name = format_ident!("stored_energy_part_{}", n);
-            let doc = format!(" Stored energies, part {} of `stored_energy`.", n + 1);
-            parts.extend(quote! {
-                #[doc = #doc]
-                #[inline(never)]
-                #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
-                fn #name(x: &[f64], k: &[f64], energy: &mut [f64]) {
-                    use ::bgc_runtime::Scalar;
-                    #body
-                }
-            });
-            calls.extend(quote!(Self::#name(x, k, energy);));
-        }
+        split_method(
+            "stored_energy",
+            "Stored energies",
+            quote!(x: &[f64], k: &[f64], energy: &mut [f64]),
+            quote!(x, k, energy),
+            exprs.len(),
+            body_of,
+        )
+    }
+}
+
+/// A `Model` method `name(&self, signature)` over `len` entries whose straight-line body
+/// `body_of` writes for a range of them: the body itself up to [`SPLIT_ABOVE`] entries,
+/// above that calls, in order, to inherent functions `name_part_N(signature)` of at most
+/// [`PART_STEPS`] entries each, documented as "`what`, part N of `name`". Returns the
+/// trait method and the inherent parts.
+fn split_method(
+    name: &str,
+    what: &str,
+    signature: TokenStream,
+    arguments: TokenStream,
+    len: usize,
+    body_of: impl Fn(std::ops::Range<usize>) -> TokenStream,
+) -> (TokenStream, TokenStream) {
+    let method_name = format_ident!("{}", name);
+    if len <= SPLIT_ABOVE {
+        let body = body_of(0..len);
         let method = quote! {
-            fn stored_energy(&self, x: &[f64], k: &[f64], energy: &mut [f64]) {
-                #calls
+            #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+            fn #method_name(&self, #signature) {
+                use ::bgc_runtime::Scalar;
+                #body
             }
         };
-        (method, parts)
+        return (method, TokenStream::new());
     }
+    let mut parts = TokenStream::new();
+    let mut calls = TokenStream::new();
+    for (n, start) in (0..len).step_by(PART_STEPS).enumerate() {
+        let body = body_of(start..(start + PART_STEPS).min(len));
+        let part = format_ident!("{}_part_{}", name, n);
+        let doc = format!(" {what}, part {} of `{name}`.", n + 1);
+        parts.extend(quote! {
+            #[doc = #doc]
+            #[inline(never)]
+            #[allow(unused_variables, unused_imports, non_snake_case, clippy::all)]
+            fn #part(#signature) {
+                use ::bgc_runtime::Scalar;
+                #body
+            }
+        });
+        calls.extend(quote!(Self::#part(#arguments);));
+    }
+    let method = quote! {
+        fn #method_name(&self, #signature) {
+            #calls
+        }
+    };
+    (method, parts)
 }
 
 /// The parameters, constants, states and variables an expression reads.
