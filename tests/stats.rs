@@ -69,9 +69,10 @@ fn assert_plausible(stats: &str) {
     if let Some(cpu) = rhs_cpu {
         assert!(cpu > 0.0, "{stats}");
     }
-    // The dense Jacobian of n states is n forward passes, each at least one
-    // evaluation of the right-hand side.
-    assert!(jac_wall >= rhs_wall, "{stats}");
+    // Times are only required to be measured, never compared with each other:
+    // a generated Jacobian of a small linear model costs about one right-hand
+    // side, so the order of the two depends on the machine's noise.
+    assert!(jac_wall > 0.0, "{stats}");
 }
 
 #[test]

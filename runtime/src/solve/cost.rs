@@ -114,7 +114,9 @@ fn time_equations<B: Backend>(
     let rhs = eqn.rhs();
     let mut dx = B::V::zeros(n, ctx.clone());
     let rhs_timing = time_calls(budget, || {
-        rhs.call_inplace(&x, 0.0, &mut dx);
+        // The state passes through `black_box` as well: otherwise the work that
+        // depends only on it could be hoisted out of the timing loop.
+        rhs.call_inplace(std::hint::black_box(&x), 0.0, &mut dx);
         std::hint::black_box(&mut dx);
     });
     if explicit {
@@ -122,7 +124,7 @@ fn time_equations<B: Backend>(
     }
     let mut jac = B::M::new_from_sparsity(n, n, rhs.jacobian_sparsity(), ctx);
     let jacobian_timing = time_calls(budget, || {
-        rhs.jacobian_inplace(&x, 0.0, &mut jac);
+        rhs.jacobian_inplace(std::hint::black_box(&x), 0.0, &mut jac);
         std::hint::black_box(&mut jac);
     });
     (rhs_timing, Some(jacobian_timing))
