@@ -479,6 +479,32 @@ fn activity_does_not_claim_samples_it_never_wrote() {
     assert!(text(&sim.stderr).contains("1 samples up to t = 0 were written"));
 }
 
+/// `activity` writes a report, not a CSV: the CSV's options are refused (they used to
+/// be accepted and ignored), whichever backend is asked for.
+#[test]
+fn activity_refuses_the_csv_options_of_simulate() {
+    for backend in ["--interpret", "--compile"] {
+        for csv_option in [&["--columns", "charge"][..], &["--plain-header"][..]] {
+            let mut args = vec!["activity", "models/rlc.bg", backend];
+            args.extend_from_slice(csv_option);
+            let out = bgc(&args);
+            let err = text(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(csv_option[0]), "{args:?}: {err}");
+            assert!(
+                out.stdout.is_empty(),
+                "no report on a usage error: {args:?}"
+            );
+        }
+    }
+    let help = text(&bgc(&["activity", "--help"]).stdout);
+    assert!(
+        !help.contains("--columns") && !help.contains("--plain-header"),
+        "{help}"
+    );
+    assert!(help.contains("--every-step"), "{help}");
+}
+
 /// `-o` goes through a temporary file in the same folder and a rename: the file is
 /// complete and nothing else is left in the folder (a failed write keeping the previous
 /// file is tested in the runtime, where the failure can be made to happen mid-write).

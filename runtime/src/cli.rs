@@ -108,14 +108,12 @@ impl Default for SolverArgs {
 }
 
 impl SolverArgs {
-    /// The simulate arguments of a run on a grid with these options and `set`.
-    pub fn simulate_args(&self, set: &[String]) -> SimulateArgs {
-        SimulateArgs {
+    /// The run arguments of a run on a grid with these options and `set`.
+    pub fn run_args(&self, set: &[String]) -> RunArgs {
+        RunArgs {
             set: set.to_vec(),
             solver: self.clone(),
             every_step: false,
-            columns: Vec::new(),
-            plain_header: false,
             output: None,
             stats: false,
         }
@@ -149,24 +147,19 @@ impl SolverArgs {
     }
 }
 
-/// Options of `simulate` (and the run part of `activity`).
+/// Options of a run, shared by `simulate` and `activity` (and the runs of `sweep`,
+/// `compare`, `linearize` and `reduce`).
 #[derive(Args, Clone, Debug, PartialEq)]
-pub struct SimulateArgs {
+pub struct RunArgs {
     /// Override a parameter, e.g. `--set front.k=2e5` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     #[command(flatten)]
     pub solver: SolverArgs,
-    /// Write every accepted step instead of a fixed grid.
+    /// Keep every accepted step instead of a fixed grid (`simulate` writes them all),
+    /// and let steps grow beyond the grid's spacing.
     #[arg(long, conflicts_with = "dt")]
     pub every_step: bool,
-    /// Columns to write, e.g. `--columns body.p,x_body` (default: all).
-    #[arg(long, value_delimiter = ',', value_name = "NAMES")]
-    pub columns: Vec<String>,
-    /// Write the CSV header with bare names (`time,v_x`) instead of `time [s],v_x [m/s]`,
-    /// for scripts that look columns up by name.
-    #[arg(long)]
-    pub plain_header: bool,
     /// Output file (default: standard output).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -177,11 +170,26 @@ pub struct SimulateArgs {
     pub stats: bool,
 }
 
+/// Options of `simulate`: the run and what its CSV holds. `activity` writes a report,
+/// not a CSV, so it takes [`RunArgs`] alone and refuses `--columns`.
+#[derive(Args, Clone, Debug, PartialEq)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Columns to write, e.g. `--columns body.p,x_body` (default: all).
+    #[arg(long, value_delimiter = ',', value_name = "NAMES")]
+    pub columns: Vec<String>,
+    /// Write the CSV header with bare names (`time,v_x`) instead of `time [s],v_x [m/s]`,
+    /// for scripts that look columns up by name.
+    #[arg(long)]
+    pub plain_header: bool,
+}
+
 /// Options of `activity`: the run, the window and the analysis.
 #[derive(Args, Clone, Debug, PartialEq)]
 pub struct ActivityArgs {
     #[command(flatten)]
-    pub sim: SimulateArgs,
+    pub sim: RunArgs,
     /// Start of the activity window (default 0).
     #[arg(long, allow_hyphen_values = true)]
     pub from: Option<f64>,
@@ -348,7 +356,7 @@ pub fn run_simulate_plotted(
     if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_plot_path) {
         return usage(&e);
     }
-    let overrides = match parse_overrides(info, &args.set) {
+    let overrides = match parse_overrides(info, &args.run.set) {
         Ok(o) => o,
         Err(e) => return usage(&e),
     };
@@ -357,15 +365,15 @@ pub fn run_simulate_plotted(
         Err(e) => return usage(&e),
     };
     let k = model.prepare(&overrides);
-    let args = &with_model_defaults(args, info, &k);
-    let options = solve_options(args, None);
+    let run = &with_model_defaults(&args.run, info, &k);
+    let options = solve_options(run, None);
     let clock = Stopwatch::start();
     let sim = match simulate(model, &k, &options) {
         Ok(s) => s,
         Err(e) => return setup_error(&e),
     };
     let run_time = clock.seconds();
-    if let Err(e) = write_output(args.output.as_ref(), |w| {
+    if let Err(e) = write_output(run.output.as_ref(), |w| {
         write_csv(w, info, &sim, &columns, args.plain_header)
     }) {
         eprintln!("error: {e}");
@@ -377,7 +385,7 @@ pub fn run_simulate_plotted(
             return ExitCode::from(1);
         }
     }
-    if args.stats {
+    if run.stats {
         stats::print_stats(model, &k, &options, &sim, run_time);
     }
     report_failure(&sim, true)
@@ -483,7 +491,7 @@ pub const DEFAULT_END_TIME: f64 = 10.0;
 /// silent: the end time (`--t-end`, else the model's `t_end` parameter, so `--set
 /// t_end=...` works too, else [`DEFAULT_END_TIME`]) and the initial state (`--init`,
 /// else the model's [`InitialCondition`]).
-pub fn with_model_defaults(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> SimulateArgs {
+pub fn with_model_defaults(args: &RunArgs, info: &ModelInfo, k: &[f64]) -> RunArgs {
     let mut args = args.clone();
     if args.solver.t_end.is_none() {
         args.solver.t_end = info
@@ -499,8 +507,8 @@ pub fn with_model_defaults(args: &SimulateArgs, info: &ModelInfo, k: &[f64]) -> 
     args
 }
 
-/// The solver options the simulate arguments describe; `window` for `activity`.
-pub fn solve_options(args: &SimulateArgs, window: Option<(f64, f64)>) -> SolveOptions {
+/// The solver options the run arguments describe; `window` for `activity`.
+pub fn solve_options(args: &RunArgs, window: Option<(f64, f64)>) -> SolveOptions {
     let every_step = args.every_step;
     let args = &args.solver;
     let t_end = args.t_end.unwrap_or(DEFAULT_END_TIME);
@@ -592,7 +600,7 @@ pub fn parse_overrides(info: &ModelInfo, set: &[String]) -> Result<Vec<Option<f6
     }
 }
 
-impl SimulateArgs {
+impl RunArgs {
     /// The command-line words that parse back to these options (`--set` words
     /// re-printed from their values), so a caller that has parsed them can hand them
     /// to a simulator without re-reading its own command line.
@@ -600,20 +608,30 @@ impl SimulateArgs {
         let mut words = Words::default();
         words.settings(&self.set);
         words.extend(self.solver.to_args());
-        if !self.columns.is_empty() {
-            words.value("--columns", self.columns.join(","));
-        }
         words.switch("--every-step", self.every_step);
-        words.switch("--plain-header", self.plain_header);
         words.optional("--output", self.output.clone());
         words.switch("--stats", self.stats);
         words.into()
     }
 }
 
+impl SimulateArgs {
+    /// The command-line words that parse back to these options (see
+    /// [`RunArgs::to_args`]).
+    pub fn to_args(&self) -> Vec<OsString> {
+        let mut words = Words::default();
+        words.extend(self.run.to_args());
+        if !self.columns.is_empty() {
+            words.value("--columns", self.columns.join(","));
+        }
+        words.switch("--plain-header", self.plain_header);
+        words.into()
+    }
+}
+
 impl ActivityArgs {
     /// The command-line words that parse back to these options (see
-    /// [`SimulateArgs::to_args`]).
+    /// [`RunArgs::to_args`]).
     pub fn to_args(&self) -> Vec<OsString> {
         let mut words = Words::default();
         words.extend(self.sim.to_args());
@@ -1044,7 +1062,7 @@ mod tests {
         #[derive(Parser)]
         struct Words {
             #[command(flatten)]
-            sim: SimulateArgs,
+            sim: RunArgs,
         }
         let args = Words::try_parse_from([
             "x",
@@ -1136,7 +1154,7 @@ mod tests {
         assert_eq!(again.sim.set, ["k=-1.0", "c=0.001", "m=0.1", "x=1e300"]);
         assert_eq!(
             ActivityArgs {
-                sim: SimulateArgs {
+                sim: RunArgs {
                     set: first.sim.set.clone(),
                     ..again.sim.clone()
                 },

@@ -67,7 +67,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 
-use crate::cli::{parse_overrides, InitArg, SimulateArgs, SolverArgs};
+use crate::cli::{parse_overrides, InitArg, RunArgs, SolverArgs};
 use crate::model::{Model, ModelInfo};
 use files::{Description, ModelRecord, PointsFileRecord, Shard, SolverRecord, SweepRecord};
 use point::{Evaluator, Metric, MetricKind};
@@ -193,10 +193,10 @@ fn column_units(
     units
 }
 
-/// The run options every point shares, as the simulate arguments the `activity`
+/// The run options every point shares, as the run arguments the `activity`
 /// command builds its runs from.
-fn simulate_args(args: &SweepArgs) -> SimulateArgs {
-    args.solver.simulate_args(&[])
+fn run_args(args: &SweepArgs) -> RunArgs {
+    args.solver.run_args(&[])
 }
 
 /// The fingerprint of a compiled model: its metadata and default parameter vector.
@@ -278,7 +278,7 @@ fn plan<'a>(
     // The options themselves (tolerances, window, end time) are checked by the solver
     // on a trial of the first point's settings, so that bad options are a usage error
     // and not a sweep of failed points.
-    let sim = simulate_args(args);
+    let sim = run_args(args);
     {
         let mut o = base.clone();
         for (&p, &v) in points.parameters.iter().zip(&points.values[0]) {

@@ -66,7 +66,7 @@ fn options_parse_into_solver_options() {
         "--init",
         "equilibrium",
     ]);
-    let o = solve_options(&a, Some((0.5, 1.5)));
+    let o = solve_options(&a.run, Some((0.5, 1.5)));
     assert_eq!(o.method, Method::Esdirk34);
     assert_eq!((o.rtol, o.atol, o.t_end), (1e-8, 1e-11, 2.0));
     assert_eq!(o.output, Output::Grid(0.5));
@@ -74,7 +74,7 @@ fn options_parse_into_solver_options() {
     assert_eq!(o.initial, Initial::Equilibrium);
     assert_eq!(o.window, Some((0.5, 1.5)));
     // Defaults: BDF, a 1000-point grid, a step budget far beyond 5000.
-    let d = solve_options(&sim_args(&["--t-end", "60"]), None);
+    let d = solve_options(&sim_args(&["--t-end", "60"]).run, None);
     assert_eq!(d.method, Method::Bdf);
     assert_eq!(d.output, Output::Grid(0.06));
     assert!(d.max_steps >= 10_000_000);
@@ -82,7 +82,7 @@ fn options_parse_into_solver_options() {
         sim_args(&["--method", m]);
     }
     assert_eq!(
-        solve_options(&sim_args(&["--every-step"]), None).output,
+        solve_options(&sim_args(&["--every-step"]).run, None).output,
         Output::EveryStep
     );
     assert!(Sim::try_parse_from(["sim", "--dt", "0.1", "--every-step"]).is_err());
@@ -274,7 +274,7 @@ fn end_time_comes_from_the_flag_then_the_model_parameter_t_end() {
     };
     let k = [1.0, 60.0];
     let resolved = |args: &SimulateArgs, info: &ModelInfo| {
-        solve_options(&with_model_defaults(args, info, &k), None).t_end
+        solve_options(&with_model_defaults(&args.run, info, &k), None).t_end
     };
     assert_eq!(resolved(&sim_args(&[]), &with_t_end), 60.0);
     assert_eq!(resolved(&sim_args(&["--t-end", "2"]), &with_t_end), 2.0);
@@ -291,7 +291,7 @@ fn initial_state_comes_from_the_flag_then_the_model_declaration() {
     };
     let given = ModelInfo::default();
     let initial = |args: &[&str], info: &ModelInfo| {
-        solve_options(&with_model_defaults(&sim_args(args), info, &[]), None).initial
+        solve_options(&with_model_defaults(&sim_args(args).run, info, &[]), None).initial
     };
     assert_eq!(initial(&[], &at_rest), Initial::Equilibrium);
     assert_eq!(initial(&["--init", "default"], &at_rest), Initial::Default);

@@ -39,7 +39,7 @@ pub fn run(args: Args) -> ExitCode {
         super::Backend::from_flags(args.interpret, args.compile),
         &args.consts,
         "simulate",
-        &args.sim.set,
+        &args.sim.run.set,
         args.sim
             .to_args()
             .into_iter()

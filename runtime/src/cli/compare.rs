@@ -138,7 +138,7 @@ pub fn run_pair(
     solver: &SolverArgs,
 ) -> Result<Comparison, SolveError> {
     let (ka, kb) = (a.prepare(oa), b.prepare(ob));
-    let sim = solver.simulate_args(&[]);
+    let sim = solver.run_args(&[]);
     let sim_a = with_model_defaults(&sim, a.info(), &ka);
     let (ia, ib) = (solver.initial(a.info()), solver.initial(b.info()));
     let options = solve_options(&sim_a, None);

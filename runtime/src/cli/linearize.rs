@@ -103,7 +103,7 @@ fn one<'m>(
 ) -> Result<Linearized<'m>, ExitCode> {
     let overrides = parse_overrides(model.info(), &args.set).map_err(|e| usage(&e))?;
     let k = model.prepare(&overrides);
-    let sim = with_model_defaults(&args.solver.simulate_args(&args.set), model.info(), &k);
+    let sim = with_model_defaults(&args.solver.run_args(&args.set), model.info(), &k);
     let options = solve_options(&sim, None);
     let at = match args.at_time {
         Some(t) => OperatingPoint::AtTime(t),

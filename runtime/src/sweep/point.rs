@@ -15,7 +15,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use serde::{Deserialize, Serialize};
 
 use crate::activity::{analyze, AnalysisOptions};
-use crate::cli::{solve_options, with_model_defaults, SimulateArgs, DEFAULT_END_TIME};
+use crate::cli::{solve_options, with_model_defaults, RunArgs, DEFAULT_END_TIME};
 use crate::model::{Model, ModelInfo};
 use crate::solve::{simulate, Simulation};
 use crate::suggest::closest;
@@ -208,7 +208,7 @@ pub struct Evaluator<'a> {
     pub base: Vec<Option<f64>>,
     /// The swept parameters' indices, aligned with a point's values.
     pub parameters: Vec<usize>,
-    pub sim: SimulateArgs,
+    pub sim: RunArgs,
     pub from: Option<f64>,
     pub to: Option<f64>,
     pub threshold: f64,
