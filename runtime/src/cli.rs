@@ -1113,8 +1113,8 @@ mod tests {
             "3e-4",
             "--init",
             "equilibrium",
-            "--columns",
-            "a.p,b",
+            "--every-step",
+            "--stats",
             "-o",
             "out.csv",
             "--from",
@@ -1165,6 +1165,38 @@ mod tests {
         // Defaults print too, and parse back the same.
         let defaults = parse(Vec::new());
         assert_eq!(parse(defaults.to_args()), defaults);
+
+        // `simulate`'s CSV options print back as well; `activity` has none.
+        #[derive(Parser)]
+        struct SimulateWords {
+            #[command(flatten)]
+            simulate: SimulateArgs,
+        }
+        let parse_simulate = |words: Vec<OsString>| {
+            SimulateWords::try_parse_from(std::iter::once(OsString::from("x")).chain(words))
+                .map_err(|e| e.to_string())
+                .unwrap()
+                .simulate
+        };
+        let simulate = parse_simulate(
+            [
+                "--set",
+                "k=2.0",
+                "--columns",
+                "a.p,b",
+                "--plain-header",
+                "--dt",
+                "0.5",
+            ]
+            .iter()
+            .map(OsString::from)
+            .collect(),
+        );
+        assert_eq!(simulate.columns, ["a.p", "b"]);
+        assert!(simulate.plain_header);
+        assert_eq!(parse_simulate(simulate.to_args()), simulate);
+        assert!(Words::try_parse_from(["x", "--columns", "a.p"]).is_err());
+        assert!(Words::try_parse_from(["x", "--plain-header"]).is_err());
     }
 
     #[test]
