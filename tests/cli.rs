@@ -480,22 +480,42 @@ fn activity_does_not_claim_samples_it_never_wrote() {
 }
 
 /// `activity` writes a report, not a CSV: the CSV's options are refused (they used to
-/// be accepted and ignored), whichever backend is asked for.
+/// be accepted and ignored), by bgc under either backend and by a built simulator.
 #[test]
 fn activity_refuses_the_csv_options_of_simulate() {
-    for backend in ["--interpret", "--compile"] {
-        for csv_option in [&["--columns", "charge"][..], &["--plain-header"][..]] {
+    let built = bgc(&["build", "models/rlc.bg"]);
+    assert_eq!(built.status.code(), Some(0), "{}", text(&built.stderr));
+    let simulator = text(&built.stdout).trim().to_string();
+    let runs = |csv_option: &[&str]| -> Vec<(String, Output)> {
+        let mut outputs = Vec::new();
+        for backend in ["--interpret", "--compile"] {
             let mut args = vec!["activity", "models/rlc.bg", backend];
             args.extend_from_slice(csv_option);
-            let out = bgc(&args);
-            let err = text(&out.stderr);
-            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-            assert!(err.contains(csv_option[0]), "{args:?}: {err}");
-            assert!(
-                out.stdout.is_empty(),
-                "no report on a usage error: {args:?}"
-            );
+            outputs.push((format!("bgc {args:?}"), bgc(&args)));
         }
+        let mut args = vec!["activity"];
+        args.extend_from_slice(csv_option);
+        let out = Command::new(&simulator).args(&args).output().unwrap();
+        outputs.push((format!("simulator {args:?}"), out));
+        outputs
+    };
+    for csv_option in [&["--columns", "charge"][..], &["--plain-header"][..]] {
+        for (what, out) in runs(csv_option) {
+            let err = text(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{what}: {err}");
+            assert!(err.contains(csv_option[0]), "{what}: {err}");
+            assert!(out.stdout.is_empty(), "no report on a usage error: {what}");
+        }
+        // `simulate` still takes them.
+        let mut args = vec!["simulate", "models/rlc.bg", "--t-end", "0.1"];
+        args.extend_from_slice(csv_option);
+        let out = bgc(&args);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
     }
     let help = text(&bgc(&["activity", "--help"]).stdout);
     assert!(

@@ -10,7 +10,9 @@
 //! [`linearize::LinearizeArgs`]) into their own arguments and call the same `run_*`
 //! functions with interpreted models under `--interpret`, so both backends speak the
 //! same options and print the same results. Every command that runs a model takes the
-//! solver options of [`SolverArgs`].
+//! solver options of [`SolverArgs`]; `simulate` and `activity` share the run's options
+//! ([`RunArgs`]), and only `simulate`, which writes a CSV, takes the CSV's (`--columns`,
+//! `--plain-header`), so `activity` refuses them rather than ignoring them.
 //!
 //! Guarantees:
 //! - Exit codes: 0 success; 1 the run failed (the message says when and which state;
@@ -189,7 +191,7 @@ pub struct SimulateArgs {
 #[derive(Args, Clone, Debug, PartialEq)]
 pub struct ActivityArgs {
     #[command(flatten)]
-    pub sim: RunArgs,
+    pub run: RunArgs,
     /// Start of the activity window (default 0).
     #[arg(long, allow_hyphen_values = true)]
     pub from: Option<f64>,
@@ -407,7 +409,7 @@ pub fn run_activity_plotted(
     if let Some(Err(e)) = plot.plot.as_deref().map(crate::plot::check_plot_path) {
         return usage(&e);
     }
-    let overrides = match parse_overrides(info, &args.sim.set) {
+    let overrides = match parse_overrides(info, &args.run.set) {
         Ok(o) => o,
         Err(e) => return usage(&e),
     };
@@ -431,7 +433,7 @@ pub fn run_activity_plotted(
         }
     }
     let k = model.prepare(&overrides);
-    let sim_args = with_model_defaults(&args.sim, info, &k);
+    let sim_args = with_model_defaults(&args.run, info, &k);
     let t_end = sim_args.solver.t_end.unwrap_or(DEFAULT_END_TIME);
     let window = (args.from.unwrap_or(0.0), args.to.unwrap_or(t_end));
     let options = solve_options(&sim_args, Some(window));
@@ -449,7 +451,7 @@ pub fn run_activity_plotted(
             threshold: args.threshold,
         },
     );
-    let written = write_output(args.sim.output.as_ref(), |w| {
+    let written = write_output(args.run.output.as_ref(), |w| {
         if args.json {
             serde_json::to_writer_pretty(&mut *w, &report).map_err(json_io_error)?;
             writeln!(w)
@@ -472,7 +474,7 @@ pub fn run_activity_plotted(
             return ExitCode::from(1);
         }
     }
-    if args.sim.stats {
+    if args.run.stats {
         stats::print_stats(model, &k, &options, &sim, run_time);
     }
     if sim.failure.is_some() {
@@ -634,7 +636,7 @@ impl ActivityArgs {
     /// [`RunArgs::to_args`]).
     pub fn to_args(&self) -> Vec<OsString> {
         let mut words = Words::default();
-        words.extend(self.sim.to_args());
+        words.extend(self.run.to_args());
         words.optional("--from", self.from.map(exact));
         words.optional("--to", self.to.map(exact));
         words.value("--threshold", exact(self.threshold));
@@ -1062,7 +1064,7 @@ mod tests {
         #[derive(Parser)]
         struct Words {
             #[command(flatten)]
-            sim: RunArgs,
+            run: RunArgs,
         }
         let args = Words::try_parse_from([
             "x",
@@ -1075,7 +1077,7 @@ mod tests {
         ])
         .map_err(|e| e.to_string())
         .unwrap()
-        .sim;
+        .run;
         assert_eq!(args.solver.t_end, Some(-1.0));
         assert_eq!(args.solver.max_step, Some(-2e-3));
         assert_eq!(args.solver.atol, -1e-9);
@@ -1127,7 +1129,7 @@ mod tests {
         let again = parse(first.to_args());
         // The same options, and every value bit for bit.
         assert_eq!(
-            again.sim.solver.t_end.map(f64::to_bits),
+            again.run.solver.t_end.map(f64::to_bits),
             Some((-2.5e-7f64).to_bits())
         );
         assert_eq!(
@@ -1135,7 +1137,7 @@ mod tests {
             Some(0.30000000000000004f64.to_bits())
         );
         let settings: Vec<Setting> = again
-            .sim
+            .run
             .set
             .iter()
             .map(|w| parse_setting(w).unwrap())
@@ -1151,12 +1153,12 @@ mod tests {
             ]
         );
         assert_eq!(settings[1].name, "c");
-        assert_eq!(again.sim.set, ["k=-1.0", "c=0.001", "m=0.1", "x=1e300"]);
+        assert_eq!(again.run.set, ["k=-1.0", "c=0.001", "m=0.1", "x=1e300"]);
         assert_eq!(
             ActivityArgs {
-                sim: RunArgs {
-                    set: first.sim.set.clone(),
-                    ..again.sim.clone()
+                run: RunArgs {
+                    set: first.run.set.clone(),
+                    ..again.run.clone()
                 },
                 ..again.clone()
             },

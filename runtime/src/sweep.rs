@@ -374,7 +374,7 @@ fn plan<'a>(
         model,
         base,
         parameters: points.parameters.clone(),
-        sim,
+        run: sim,
         from: args.from,
         to: args.to,
         threshold: args.threshold,

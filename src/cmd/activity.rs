@@ -36,7 +36,7 @@ pub fn run(args: Args) -> ExitCode {
         super::Backend::from_flags(args.interpret, args.compile),
         &args.consts,
         "activity",
-        &args.activity.sim.set,
+        &args.activity.run.set,
         args.activity
             .to_args()
             .into_iter()

@@ -283,9 +283,9 @@ pub fn analyze_at<M: Model>(
     options: &ActivityArgs,
 ) -> Result<(ActivityReport, Duration), String> {
     let info = model.info();
-    let overrides = parse_overrides(info, &options.sim.set)?;
+    let overrides = parse_overrides(info, &options.run.set)?;
     let k = model.prepare(&overrides);
-    let sim_args = with_model_defaults(&options.sim, info, &k);
+    let sim_args = with_model_defaults(&options.run, info, &k);
     let t_end = sim_args
         .solver
         .t_end
@@ -322,7 +322,7 @@ struct Analysis {
 
 fn analysis_at_one_point(args: &Args, full: &Interpreter) -> Result<Analysis, (String, u8)> {
     // Bad names are usage errors, before anything runs.
-    parse_overrides(full.info(), &args.activity.sim.set).map_err(|e| (e, 2))?;
+    parse_overrides(full.info(), &args.activity.run.set).map_err(|e| (e, 2))?;
     if !(args.activity.threshold.is_finite() && args.activity.threshold >= 0.0) {
         return Err(("--threshold must be a number >= 0".into(), 2));
     }
@@ -352,7 +352,7 @@ fn analysis_over_region(
     let combined = region::combine(&reports);
     let worst = &points[combined.worst];
     let mut options = options;
-    options.sim.set = worst.set.clone();
+    options.run.set = worst.set.clone();
     // The speed-up compares one run of each model, alone, at the worst point.
     let full_time = if args.no_validate {
         Duration::ZERO
@@ -396,7 +396,7 @@ fn analysis_over_region(
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let Some(out_path) = args.activity.sim.output.clone() else {
+    let Some(out_path) = args.activity.run.output.clone() else {
         return fail("bgc reduce needs -o REDUCED.bg, the file to write", 2);
     };
     if args.region_condition.is_some() && args.over.is_none() {
@@ -425,7 +425,7 @@ pub fn run(args: Args) -> ExitCode {
         Err((message, code)) => return fail(&message, code),
     };
     let report = &analysis.report;
-    let overrides = match parse_overrides(info, &analysis.options.sim.set) {
+    let overrides = match parse_overrides(info, &analysis.options.run.set) {
         Ok(o) => o,
         Err(e) => return fail(&e, 2),
     };
@@ -583,7 +583,7 @@ fn validate(
     full_time: Duration,
 ) -> ExitCode {
     let kb = reduced.prepare(&vec![None; reduced.info().parameters.len()]);
-    let mut sim_b = with_model_defaults(&options.sim, reduced.info(), &kb);
+    let mut sim_b = with_model_defaults(&options.run, reduced.info(), &kb);
     sim_b.set.clear();
     let started = Instant::now();
     if let Err(e) = simulate(reduced, &kb, &solve_options(&sim_b, None)) {
@@ -599,7 +599,7 @@ fn validate(
     // The reduced model holds the `--set` values as its defaults, under escaped
     // names (`front.k` is `front__k` there): the full model gets them as overrides,
     // the reduced one runs on its defaults, so both run at the point reduced at.
-    let sim = &options.sim;
+    let sim = &options.run;
     let oa = match parse_overrides(full.info(), &sim.set) {
         Ok(o) => o,
         Err(e) => return fail(&e, 2),

@@ -208,7 +208,7 @@ pub struct Evaluator<'a> {
     pub base: Vec<Option<f64>>,
     /// The swept parameters' indices, aligned with a point's values.
     pub parameters: Vec<usize>,
-    pub sim: RunArgs,
+    pub run: RunArgs,
     pub from: Option<f64>,
     pub to: Option<f64>,
     pub threshold: f64,
@@ -240,7 +240,7 @@ impl Evaluator<'_> {
             overrides[p] = Some(v);
         }
         let k = self.model.prepare(&overrides);
-        let args = with_model_defaults(&self.sim, info, &k);
+        let args = with_model_defaults(&self.run, info, &k);
         let t_end = args.solver.t_end.unwrap_or(DEFAULT_END_TIME);
         let window = (self.from.unwrap_or(0.0), self.to.unwrap_or(t_end));
         let options = solve_options(&args, Some(window));
@@ -322,7 +322,7 @@ impl Evaluator<'_> {
             r.model,
             &reference,
             &r.outputs,
-            &self.sim.solver,
+            &self.run.solver,
         )
         .map_err(|e| format!("the comparison with the reference: {e}"))?;
         if let Some(f) = &c.failure {

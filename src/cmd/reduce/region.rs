@@ -193,14 +193,14 @@ pub fn run_options(
         init,
     };
     let mut refused = Vec::new();
-    if !user.sim.set.is_empty() {
+    if !user.run.set.is_empty() {
         refused.push(
             "--set: the parameters of every point come from the sweep (its --set and grids); \
              narrow the region with --where instead"
                 .to_string(),
         );
     }
-    if user.sim.solver != SolverArgs::default() && user.sim.solver != solver {
+    if user.run.solver != SolverArgs::default() && user.run.solver != solver {
         refused.push(format!(
             "run options (--t-end, --method, --rtol, --atol, --dt, --max-steps, --max-step, --init) \
              differ from the sweep's ({} rtol {} atol {}); leave them out, the sweep's are used",
@@ -231,7 +231,7 @@ pub fn run_options(
         ));
     }
     let mut options = user.clone();
-    options.sim.solver = solver;
+    options.run.solver = solver;
     options.threshold = d.threshold;
     options.from = s.from;
     options.to = s.to;
@@ -629,7 +629,7 @@ pub fn analyze_points<M: Model>(
         .par_iter()
         .map(|p| {
             let mut at = options.clone();
-            at.sim.set = p.set.clone();
+            at.run.set = p.set.clone();
             super::analyze_at(model, &at)
                 .map(|(report, _)| report)
                 .map_err(|e| format!("point {} ({}): {e}", p.index, p.set.join(", ")))
